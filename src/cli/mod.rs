@@ -1,0 +1,47 @@
+//! The command-line interface: thin wrappers that parse arguments and call the library.
+//!
+//! Every command returns a [`Result`]; `main` prints an error as one line on stderr and exits with code 2.
+
+pub mod bench;
+pub mod sim;
+
+use crate::error::Result;
+use crate::robot::RobotSpec;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// swarmlens: simulate, train and explain robot swarms.
+#[derive(Debug, Parser)]
+#[command(name = "swarmlens", version, about)]
+pub struct Cli {
+    /// The command to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print the spec derived from a URDF file as one JSON object.
+    Robot {
+        /// The URDF file.
+        file: PathBuf,
+    },
+    /// Run a world with a controller and write its trajectory.
+    Sim(sim::SimArgs),
+    /// Measure throughput on world files (one JSON line per measurement).
+    Bench(bench::BenchArgs),
+}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Robot { file } => {
+            let spec = RobotSpec::from_urdf_file(file)?;
+            println!("{}", spec.to_json());
+            Ok(())
+        }
+        Command::Sim(a) => sim::run(&a),
+        Command::Bench(a) => bench::run(&a),
+    }
+}

@@ -1,0 +1,24 @@
+//! # swarmlens
+//!
+//! Simulate 2D robot swarms on the Rapier physics engine, train their policies with multi-agent
+//! reinforcement learning (MADDPG) on candle, and explain what the trained policies learned.
+//!
+//! The crate reproduces and extends *Unveiling Collective Behaviors* (the EEC framework): the shape-assembly
+//! and predator-prey tasks, SHAP attributions and the Agent Response Map (ARM).
+//!
+//! Modules follow the flow of data:
+//! - [`robot`]: a robot's physical description (`RobotSpec`) derived from a URDF file;
+//! - [`world`]: arenas, populations, physics parameters and task settings from a TOML world file;
+//! - [`sim`]: the Rapier world: bodies, walls, the torus seam, drives and geometric contacts.
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod control;
+pub mod error;
+pub mod io;
+pub mod robot;
+pub mod sim;
+pub mod task;
+pub mod world;
+
+pub use error::{Error, Result};

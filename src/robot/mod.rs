@@ -1,0 +1,233 @@
+//! Robots: the physical description of one robot, derived from a URDF file.
+//!
+//! A [`RobotSpec`] holds every value the simulation needs (disc radius, mass, drive kind, force, speed and
+//! turn-rate limits, linear drag), each with the source it came from. Precedence for every value: the world
+//! file's overrides, then the `swarmlens` extension element in the URDF, then what standard URDF gives
+//! (see [`urdf`] for the derivation rules). A value none of them gives stays `None` with the source
+//! `"missing"`; [`RobotSpec::resolve`] then fails with an error naming it, for the drives that need it.
+
+pub mod urdf;
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// How a robot is driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Drive {
+    /// A 2-D force whose components are each bounded by `max_force` (the assembly robots).
+    Holonomic,
+    /// A heading turned at up to `max_turn_rate`, thrust in `[0, max_force]` along it (predators, prey).
+    Unicycle,
+}
+
+impl std::str::FromStr for Drive {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "holonomic" => Ok(Drive::Holonomic),
+            "unicycle" => Ok(Drive::Unicycle),
+            other => Err(format!(
+                "unknown drive {other:?} (expected \"holonomic\" or \"unicycle\")"
+            )),
+        }
+    }
+}
+
+/// A value with the place it came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sourced<T> {
+    /// The value, `None` when nothing gives it.
+    pub value: Option<T>,
+    /// Where it came from: `"world"`, `"extension"`, `"urdf:<rule>"` or `"missing"`.
+    pub source: String,
+}
+
+impl<T> Sourced<T> {
+    /// A value nobody gives.
+    pub fn missing() -> Self {
+        Sourced {
+            value: None,
+            source: "missing".into(),
+        }
+    }
+    /// A value from `source`.
+    pub fn from(value: T, source: impl Into<String>) -> Self {
+        Sourced {
+            value: Some(value),
+            source: source.into(),
+        }
+    }
+    /// Replace by `value` (with `source`) where it is `Some`.
+    pub fn overridden(self, value: Option<T>, source: &str) -> Self {
+        match value {
+            Some(v) => Sourced::from(v, source),
+            None => self,
+        }
+    }
+}
+
+/// A robot as described by its URDF file (and possibly a world file's overrides).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotSpec {
+    /// The robot's name (the URDF `<robot name>`).
+    pub name: String,
+    /// The file it was read from.
+    pub file: PathBuf,
+    /// The root link of the URDF tree (the one link that is no joint's child).
+    pub root_link: String,
+    /// The link whose frame is the robot's body frame.
+    pub base_link: String,
+    /// Disc radius in m.
+    pub radius: Sourced<f64>,
+    /// Mass in kg.
+    pub mass: Sourced<f64>,
+    /// Drive kind.
+    pub drive: Sourced<Drive>,
+    /// Maximum force (holonomic: per component) or thrust (unicycle) in N.
+    pub max_force: Sourced<f64>,
+    /// Maximum speed in m/s (per velocity component, as in the reference code).
+    pub max_speed: Sourced<f64>,
+    /// Maximum turn rate in rad/s.
+    pub max_turn_rate: Sourced<f64>,
+    /// Linear drag coefficient c in N s/m: a force -c v.
+    pub drag: Sourced<f64>,
+}
+
+/// Values a world file may set for a population, overriding the URDF's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotOverrides {
+    /// Disc radius in m.
+    pub radius: Option<f64>,
+    /// Mass in kg.
+    pub mass: Option<f64>,
+    /// Drive kind.
+    pub drive: Option<Drive>,
+    /// Maximum force or thrust in N.
+    pub max_force: Option<f64>,
+    /// Maximum speed in m/s.
+    pub max_speed: Option<f64>,
+    /// Maximum turn rate in rad/s.
+    pub max_turn_rate: Option<f64>,
+    /// Linear drag coefficient in N s/m.
+    pub drag: Option<f64>,
+}
+
+/// A robot with every value the simulation needs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Robot {
+    /// Disc radius in m.
+    pub radius: f64,
+    /// Mass in kg.
+    pub mass: f64,
+    /// Drive kind.
+    pub drive: Drive,
+    /// Maximum force (holonomic: per component) or thrust (unicycle) in N.
+    pub max_force: f64,
+    /// Maximum speed per velocity component in m/s.
+    pub max_speed: f64,
+    /// Maximum turn rate in rad/s (0 for holonomic robots, which have no heading to turn).
+    pub max_turn_rate: f64,
+    /// Linear drag coefficient in N s/m.
+    pub drag: f64,
+}
+
+impl RobotSpec {
+    /// Load a robot from a URDF file (see [`urdf`] for the rules).
+    pub fn from_urdf_file(path: impl Into<PathBuf>) -> Result<Self> {
+        urdf::load(path.into())
+    }
+
+    /// Apply a world file's overrides (they take precedence over everything in the URDF).
+    pub fn with_overrides(mut self, o: &RobotOverrides) -> Self {
+        self.radius = self.radius.overridden(o.radius, "world");
+        self.mass = self.mass.overridden(o.mass, "world");
+        self.drive = self.drive.overridden(o.drive, "world");
+        self.max_force = self.max_force.overridden(o.max_force, "world");
+        self.max_speed = self.max_speed.overridden(o.max_speed, "world");
+        self.max_turn_rate = self.max_turn_rate.overridden(o.max_turn_rate, "world");
+        self.drag = self.drag.overridden(o.drag, "world");
+        self
+    }
+
+    /// The spec as one JSON object (values, with `*_source` keys naming where each came from).
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut m = serde_json::Map::new();
+        m.insert("name".into(), self.name.clone().into());
+        m.insert("file".into(), self.file.display().to_string().into());
+        m.insert("root_link".into(), self.root_link.clone().into());
+        m.insert("base_link".into(), self.base_link.clone().into());
+        fn put<T: Serialize>(
+            m: &mut serde_json::Map<String, serde_json::Value>,
+            k: &str,
+            s: &Sourced<T>,
+        ) {
+            m.insert(
+                k.into(),
+                serde_json::to_value(&s.value).unwrap_or(serde_json::Value::Null),
+            );
+            m.insert(format!("{k}_source"), s.source.clone().into());
+        }
+        put(&mut m, "radius", &self.radius);
+        put(&mut m, "mass", &self.mass);
+        put(&mut m, "drive", &self.drive);
+        put(&mut m, "max_force", &self.max_force);
+        put(&mut m, "max_speed", &self.max_speed);
+        put(&mut m, "max_turn_rate", &self.max_turn_rate);
+        put(&mut m, "drag", &self.drag);
+        serde_json::Value::Object(m)
+    }
+
+    /// Every value the simulation needs, or an error naming the first one missing or invalid.
+    ///
+    /// `context` names where the robot is used (e.g. the world file and population) for the error.
+    pub fn resolve(&self, context: &str) -> Result<Robot> {
+        let file = self.file.clone();
+        let need = |name: &str, s: &Sourced<f64>, positive: bool| -> Result<f64> {
+            let v = s.value.ok_or_else(|| {
+                Error::input(
+                    &file,
+                    context,
+                    name,
+                    "not given by the world file, the swarmlens extension or standard URDF",
+                )
+            })?;
+            let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+            if !ok {
+                return Err(Error::input(
+                    &file,
+                    context,
+                    name,
+                    format!(
+                        "must be finite and {} (source {}), got {v}",
+                        if positive { "> 0" } else { ">= 0" },
+                        s.source
+                    ),
+                ));
+            }
+            Ok(v)
+        };
+        let drive = self.drive.value.ok_or_else(|| {
+            Error::input(
+                &file,
+                context,
+                "drive",
+                "not given by the world file or the swarmlens extension (holonomic or unicycle)",
+            )
+        })?;
+        Ok(Robot {
+            radius: need("radius", &self.radius, true)?,
+            mass: need("mass", &self.mass, true)?,
+            drive,
+            max_force: need("max_force", &self.max_force, false)?,
+            max_speed: need("max_speed", &self.max_speed, true)?,
+            max_turn_rate: match drive {
+                Drive::Unicycle => need("max_turn_rate", &self.max_turn_rate, false)?,
+                Drive::Holonomic => self.max_turn_rate.value.unwrap_or(0.0),
+            },
+            drag: need("drag", &self.drag, false)?,
+        })
+    }
+}

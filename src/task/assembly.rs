@@ -1,0 +1,468 @@
+//! Cooperative shape assembly (paper section III-A; MARL-LLM): target shapes, occupancy, observation,
+//! the three-condition reward and the metrics.
+//!
+//! Definitions (PAPER-SPEC): `r_avoid = round(sqrt(4 n_cell / (n_robots pi)) l_cell, 2)` unless the world
+//! gives it; a robot is *inside* when the nearest cell centre is within `sqrt(2) l_cell / 2`; a cell is
+//! *occupied* when some robot (the observer included) is within `occupancy_factor * r_avoid` (default
+//! `r_avoid / 2`) of its centre.
+//!
+//! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default): own position and velocity; the
+//! `n_neighbours` nearest robots within `r_sense` (relative position and relative velocity, world frame);
+//! the target cell (the nearest cell centre) as relative position and relative velocity (`-v`), both zero
+//! when inside; the unoccupied cells within `r_sense`, nearest first, evenly subsampled to `n_cells` when
+//! there are more (relative positions); zero padding.
+//!
+//! Reward 1 iff (1) inside, (2) none of the `n_neighbours` nearest robots is closer than `r_avoid`, (3) the
+//! mean-shift condition `|sum rho_k (g_k - p) / sum rho_k| <= delta` over the unoccupied cells `g_k` within
+//! `r_sense`, `rho_k = (1 + cos(pi d_k / r_sense)) / 2`, which holds when no unoccupied cell is in range.
+
+use super::layout::ObsLayout;
+use super::shape::{PlacedShape, RandomPlacement, Shape, ShapePlacement};
+use super::view::{Neighbour, Observer, View};
+use crate::error::{Error, Result};
+use crate::sim::Contacts;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A fixed placement as written in a world file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlacementSpec {
+    /// Scale factor.
+    pub scale: f64,
+    /// Rotation in rad.
+    pub rotation: f64,
+    /// Offset in m.
+    pub offset: [f64; 2],
+}
+
+impl Default for PlacementSpec {
+    fn default() -> Self {
+        PlacementSpec {
+            scale: 1.0,
+            rotation: 0.0,
+            offset: [0.0, 0.0],
+        }
+    }
+}
+
+/// The `[task]` section of an assembly world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssemblySpec {
+    /// The target shape (PNG bitmap or polygon TOML), relative to the world file.
+    pub shape: PathBuf,
+    /// Shapes drawn from (uniformly) at every reset when `randomise` is set; empty: `shape` only.
+    #[serde(default)]
+    pub train_shapes: Vec<PathBuf>,
+    /// Draw a random shape, rotation and offset at every reset (training).
+    #[serde(default)]
+    pub randomise: bool,
+    /// Half-range of the random rotation in rad.
+    #[serde(default = "default_max_rotation")]
+    pub max_rotation: f64,
+    /// Half-range of each random offset component in m (clipped to keep the shape inside the arena).
+    #[serde(default = "default_max_offset")]
+    pub max_offset: f64,
+    /// The placement when not randomised.
+    #[serde(default)]
+    pub placement: PlacementSpec,
+    /// Steps per episode.
+    #[serde(default = "default_episode")]
+    pub episode_steps: u64,
+    /// Sensing radius in m.
+    #[serde(default = "default_r_sense")]
+    pub r_sense: f64,
+    /// Neighbour slots.
+    #[serde(default = "default_nn")]
+    pub n_neighbours: usize,
+    /// Unoccupied-cell slots.
+    #[serde(default = "default_nc")]
+    pub n_cells: usize,
+    /// Mean-shift tolerance in m.
+    #[serde(default = "default_delta")]
+    pub delta: f64,
+    /// Occupancy radius as a fraction of r_avoid (0.5: the reference code; 1.0: the paper's text).
+    #[serde(default = "default_occ")]
+    pub occupancy_factor: f64,
+    /// Desired spacing in m (default: computed from the shape and the number of robots).
+    #[serde(default)]
+    pub r_avoid: Option<f64>,
+}
+
+fn default_max_rotation() -> f64 {
+    std::f64::consts::PI
+}
+fn default_max_offset() -> f64 {
+    1.4
+}
+fn default_episode() -> u64 {
+    200
+}
+fn default_r_sense() -> f64 {
+    0.4
+}
+fn default_nn() -> usize {
+    6
+}
+fn default_nc() -> usize {
+    80
+}
+fn default_delta() -> f64 {
+    0.05
+}
+fn default_occ() -> f64 {
+    0.5
+}
+
+/// Names of the assembly metrics, in column order.
+pub const METRICS: [&str; 5] = [
+    "coverage",
+    "inside",
+    "reward_collisions",
+    "contacts",
+    "uniformity",
+];
+
+/// The assembly task of one environment: its shapes, the current placement and occupancy.
+#[derive(Debug, Clone)]
+pub struct Assembly {
+    /// Its settings.
+    pub spec: AssemblySpec,
+    shapes: Vec<Shape>,
+    eval_shape: usize,
+    shape: PlacedShape,
+    r_avoid: f64,
+    n_robots: usize,
+    half_width: f64,
+    occupied: Vec<bool>,
+}
+
+impl Assembly {
+    /// Load the shapes (paths relative to `world_file`) for `n_robots` robots in an arena of `half_width`.
+    pub fn new(
+        spec: AssemblySpec,
+        world_file: &Path,
+        n_robots: usize,
+        half_width: f64,
+    ) -> Result<Self> {
+        let base = world_file.parent().unwrap_or(Path::new("."));
+        let bad = |field: &str, msg: String| Error::input(world_file, "task", field, msg);
+        for (f, v) in [
+            ("r_sense", spec.r_sense),
+            ("delta", spec.delta),
+            ("occupancy_factor", spec.occupancy_factor),
+            ("max_offset", spec.max_offset),
+            ("max_rotation", spec.max_rotation),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(f, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        if let Some(r) = spec.r_avoid {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(bad("r_avoid", format!("must be finite and > 0, got {r}")));
+            }
+        }
+        let load = |p: &PathBuf| {
+            Shape::load(if p.is_absolute() {
+                p.clone()
+            } else {
+                base.join(p)
+            })
+        };
+        let mut shapes = vec![load(&spec.shape)?];
+        for p in &spec.train_shapes {
+            shapes.push(load(p)?);
+        }
+        let pl = spec.placement;
+        let placement = ShapePlacement {
+            scale: pl.scale,
+            rotation: pl.rotation,
+            offset: pl.offset,
+        };
+        let mut placement = placement;
+        placement.offset = shapes[0]
+            .clip_offset(&placement, half_width)
+            .map_err(|e| bad("placement", e.to_string()))?;
+        let shape = shapes[0].placed(&placement);
+        let mut a = Assembly {
+            r_avoid: 0.0,
+            occupied: vec![false; shape.len()],
+            shape,
+            shapes,
+            eval_shape: 0,
+            spec,
+            n_robots,
+            half_width,
+        };
+        a.r_avoid = a
+            .spec
+            .r_avoid
+            .unwrap_or_else(|| a.shapes[a.eval_shape].r_avoid(n_robots));
+        Ok(a)
+    }
+
+    /// Start an episode: with `randomise`, draw a shape and its placement from `rng`.
+    pub fn reset(&mut self, rng: &mut impl Rng) -> Result<()> {
+        if !self.spec.randomise {
+            return Ok(());
+        }
+        let pool: Vec<usize> = if self.shapes.len() > 1 {
+            (1..self.shapes.len()).collect()
+        } else {
+            vec![0]
+        };
+        let k = pool[rng.random_range(0..pool.len())];
+        let rp = RandomPlacement {
+            max_rotation: self.spec.max_rotation,
+            max_offset: self.spec.max_offset,
+            scale: self.spec.placement.scale,
+        };
+        let placement = rp.sample(&self.shapes[k], rng, self.half_width)?;
+        self.set_shape(k, placement);
+        Ok(())
+    }
+
+    /// Place shape `k` (0: the evaluation shape, then the training shapes) at `placement`.
+    pub fn set_shape(&mut self, k: usize, placement: ShapePlacement) {
+        self.shape = self.shapes[k].placed(&placement);
+        self.occupied = vec![false; self.shape.len()];
+        self.r_avoid = self
+            .spec
+            .r_avoid
+            .unwrap_or_else(|| self.shapes[k].r_avoid(self.n_robots));
+    }
+
+    /// The placed target shape.
+    pub fn shape(&self) -> &PlacedShape {
+        &self.shape
+    }
+    /// The desired spacing in m.
+    pub fn r_avoid(&self) -> f64 {
+        self.r_avoid
+    }
+    /// The occupancy radius in m.
+    pub fn occupancy_radius(&self) -> f64 {
+        self.spec.occupancy_factor * self.r_avoid
+    }
+    /// Which cells are occupied by the real robots (after [`Self::update_occupancy`]).
+    pub fn occupied(&self) -> &[bool] {
+        &self.occupied
+    }
+
+    /// Recompute occupancy from the real robots' positions.
+    pub fn update_occupancy(&mut self, positions: &[[f64; 2]]) {
+        self.occupied.fill(false);
+        let r = self.occupancy_radius();
+        let occ = &mut self.occupied;
+        for p in positions {
+            self.shape.for_each_cell_within(*p, r, |c, _| occ[c] = true);
+        }
+    }
+
+    /// The observation layout.
+    pub fn layout(&self, team: &str) -> ObsLayout {
+        let mut l = ObsLayout::new("assembly", team);
+        l.push("self", &["x", "y"], "own position");
+        l.push("self", &["vx", "vy"], "own velocity");
+        for k in 0..self.spec.n_neighbours {
+            l.push(&format!("nb{k}"), &["dx", "dy"], "neighbour positions");
+            l.push(&format!("nb{k}"), &["dvx", "dvy"], "neighbour velocities");
+        }
+        l.push("target", &["dx", "dy"], "target cell position");
+        l.push("target", &["dvx", "dvy"], "target cell velocity");
+        for k in 0..self.spec.n_cells {
+            l.push(
+                &format!("cell{k}"),
+                &["dx", "dy"],
+                "unoccupied cell positions",
+            );
+        }
+        l.encode("relative_position", "world frame");
+        l.encode(
+            "relative_velocity",
+            "world frame, v_j - v_i; target: -v_i, zero when inside",
+        );
+        l.encode(
+            "neighbours",
+            format!(
+                "nearest {} robots within {} m, by distance",
+                self.spec.n_neighbours, self.spec.r_sense
+            )
+            .as_str(),
+        );
+        l.encode("cells", format!("unoccupied cells within {} m, nearest first, evenly subsampled to {}; occupancy within {} r_avoid", self.spec.r_sense, self.spec.n_cells, self.spec.occupancy_factor).as_str());
+        l.encode("padding", "zeros");
+        l
+    }
+
+    /// Observation length.
+    pub fn obs_len(&self) -> usize {
+        8 + 4 * self.spec.n_neighbours + 2 * self.spec.n_cells
+    }
+
+    /// Unoccupied cells within `r_sense` of `o` (the observer occupies cells as a real robot there would),
+    /// nearest first (ties by index), as `(distance, index)` into `cells`.
+    fn free_cells(&self, o: &Observer, occupied: &[bool], cells: &mut Vec<(f64, usize)>) {
+        cells.clear();
+        let r_occ = self.occupancy_radius();
+        self.shape
+            .for_each_cell_within(o.pos, self.spec.r_sense, |c, d| {
+                if !occupied[c] && d > r_occ {
+                    cells.push((d, c));
+                }
+            });
+        cells.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    }
+
+    /// The one observation function: what `o` sees of `view` given the real robots' `occupied` cells.
+    pub fn observe(
+        &self,
+        view: &View,
+        o: &Observer,
+        occupied: &[bool],
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
+        out.fill(0.0);
+        out[..4].copy_from_slice(&[
+            o.pos[0] as f32,
+            o.pos[1] as f32,
+            o.vel[0] as f32,
+            o.vel[1] as f32,
+        ]);
+        let nn = self.spec.n_neighbours;
+        view.nearest(
+            o.pos,
+            Some(o.team),
+            o.exclude,
+            nn,
+            self.spec.r_sense,
+            &mut scratch.neighbours,
+        );
+        for (k, nb) in scratch.neighbours.iter().enumerate() {
+            let v = view.velocities[nb.index];
+            out[4 + 4 * k..8 + 4 * k].copy_from_slice(&[
+                nb.delta[0] as f32,
+                nb.delta[1] as f32,
+                (v[0] - o.vel[0]) as f32,
+                (v[1] - o.vel[1]) as f32,
+            ]);
+        }
+        let t = 4 + 4 * nn;
+        let (c, d) = self.shape.nearest_cell(o.pos);
+        if d > self.shape.inside_radius() {
+            let g = self.shape.cells()[c];
+            out[t..t + 4].copy_from_slice(&[
+                (g[0] - o.pos[0]) as f32,
+                (g[1] - o.pos[1]) as f32,
+                -o.vel[0] as f32,
+                -o.vel[1] as f32,
+            ]);
+        }
+        self.free_cells(o, occupied, &mut scratch.cells);
+        let m = scratch.cells.len();
+        let n = self.spec.n_cells;
+        let at = t + 4;
+        for k in 0..m.min(n) {
+            let idx = if m > n { k * m / n } else { k };
+            let g = self.shape.cells()[scratch.cells[idx].1];
+            out[at + 2 * k] = (g[0] - o.pos[0]) as f32;
+            out[at + 2 * k + 1] = (g[1] - o.pos[1]) as f32;
+        }
+    }
+
+    /// The reward of observer `o` (0 or 1).
+    pub fn reward(
+        &self,
+        view: &View,
+        o: &Observer,
+        occupied: &[bool],
+        scratch: &mut Scratch,
+    ) -> f64 {
+        if !self.shape.is_inside(o.pos) {
+            return 0.0;
+        }
+        view.nearest(
+            o.pos,
+            Some(o.team),
+            o.exclude,
+            self.spec.n_neighbours,
+            self.spec.r_sense,
+            &mut scratch.neighbours,
+        );
+        if scratch.neighbours.iter().any(|n| n.dist < self.r_avoid) {
+            return 0.0;
+        }
+        self.free_cells(o, occupied, &mut scratch.cells);
+        if scratch.cells.is_empty() {
+            return 1.0;
+        }
+        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+        for &(d, c) in &scratch.cells {
+            let rho = 0.5 * (1.0 + (std::f64::consts::PI * d / self.spec.r_sense).cos());
+            let g = self.shape.cells()[c];
+            sx += rho * (g[0] - o.pos[0]);
+            sy += rho * (g[1] - o.pos[1]);
+            sw += rho;
+        }
+        if sw <= 0.0 {
+            return 1.0;
+        }
+        if ((sx / sw).powi(2) + (sy / sw).powi(2)).sqrt() <= self.spec.delta {
+            1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// The metrics of [`METRICS`], into `out`.
+    pub fn metrics(&self, view: &View, contacts: &Contacts, out: &mut Vec<f64>) {
+        out.clear();
+        let n = view.len();
+        let cov =
+            self.occupied.iter().filter(|&&o| o).count() as f64 / self.occupied.len().max(1) as f64;
+        let inside = view
+            .positions
+            .iter()
+            .filter(|p| self.shape.is_inside(**p))
+            .count() as f64
+            / n.max(1) as f64;
+        let mut close = 0usize;
+        for i in 0..n {
+            for j in i + 1..n {
+                if view.arena.distance(view.positions[i], view.positions[j]) < self.r_avoid {
+                    close += 1;
+                }
+            }
+        }
+        // discrete Voronoi: every cell to its nearest robot; the variance of the areas over robots
+        let mut area = vec![0.0f64; n];
+        for c in self.shape.cells() {
+            let mut best = (f64::INFINITY, 0usize);
+            for (i, p) in view.positions.iter().enumerate() {
+                let d = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2);
+                if d < best.0 {
+                    best = (d, i);
+                }
+            }
+            if n > 0 {
+                area[best.1] += self.shape.l_cell() * self.shape.l_cell();
+            }
+        }
+        let mean = area.iter().sum::<f64>() / n.max(1) as f64;
+        let var = area.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n.max(1) as f64;
+        out.extend_from_slice(&[cov, inside, close as f64, contacts.pairs.len() as f64, var]);
+    }
+}
+
+/// Reusable buffers of the assembly observation.
+#[derive(Debug, Default, Clone)]
+pub struct Scratch {
+    /// Neighbour query results.
+    pub neighbours: Vec<Neighbour>,
+    /// Free cells in range.
+    pub cells: Vec<(f64, usize)>,
+}

@@ -1,0 +1,423 @@
+//! Worlds: an arena, the populations that live in it, the physics parameters, a seed and the task's
+//! settings, read from a TOML world file.
+//!
+//! ```toml
+//! seed = 7
+//! [arena]
+//! kind = "torus"        # or "walled" with half_width = 1.0
+//! size = 2.0            # side length L: the arena is [-L/2, L/2]^2
+//! [physics]
+//! dt = 0.1
+//! [[population]]
+//! name = "prey"
+//! team = "prey"
+//! robot = "../robots/prey.urdf"   # relative to the world file
+//! count = 50
+//! spawn = { kind = "uniform", min = [-1.0, -1.0], max = [1.0, 1.0] }
+//! overrides = { max_speed = 0.5 }
+//! ```
+//!
+//! Unknown keys anywhere are errors that name the key. Robot paths are resolved relative to the world file.
+
+use crate::error::{Error, Result};
+use crate::robot::{Robot, RobotOverrides, RobotSpec};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// The arena's topology and size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Arena {
+    /// A square `[-half_width, half_width]^2` closed by fixed wall colliders.
+    Walled {
+        /// Half the side length in m.
+        half_width: f64,
+    },
+    /// A periodic square `[-size/2, size/2)^2`: bodies leaving one edge re-enter at the opposite one.
+    Torus {
+        /// Side length in m.
+        size: f64,
+    },
+}
+
+impl Arena {
+    /// Half the side length.
+    pub fn half_width(&self) -> f64 {
+        match *self {
+            Arena::Walled { half_width } => half_width,
+            Arena::Torus { size } => size / 2.0,
+        }
+    }
+    /// Whether the arena is periodic.
+    pub fn is_torus(&self) -> bool {
+        matches!(self, Arena::Torus { .. })
+    }
+    /// The displacement from `a` to `b`: plain difference, or the minimum image on the torus.
+    #[inline]
+    pub fn delta(&self, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+        let mut d = [b[0] - a[0], b[1] - a[1]];
+        if let Arena::Torus { size } = *self {
+            for c in &mut d {
+                *c -= size * (*c / size).round();
+            }
+        }
+        d
+    }
+    /// Distance between two points (minimum image on the torus).
+    #[inline]
+    pub fn distance(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+        let d = self.delta(a, b);
+        (d[0] * d[0] + d[1] * d[1]).sqrt()
+    }
+    /// Wrap a point into the arena on the torus (identity for walled arenas).
+    #[inline]
+    pub fn wrap(&self, p: [f64; 2]) -> [f64; 2] {
+        match *self {
+            Arena::Torus { size } => {
+                let h = size / 2.0;
+                let w = |x: f64| {
+                    let y = (x + h).rem_euclid(size) - h;
+                    if y >= h {
+                        -h
+                    } else {
+                        y
+                    }
+                };
+                [w(p[0]), w(p[1])]
+            }
+            Arena::Walled { .. } => p,
+        }
+    }
+}
+
+/// Physics parameters of the Rapier world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Physics {
+    /// Time step in s (the tasks' step; actions are held for it).
+    pub dt: f64,
+    /// Rapier steps per time step (each of dt / substeps, the drive applied at each).
+    pub substeps: usize,
+    /// Rapier's `normalized_prediction_distance` in m: speculative contacts within it keep fast discs from
+    /// passing through each other at dt 0.1 (Rapier's default 0.02 does not).
+    pub prediction_distance: f64,
+    /// Rapier solver iterations per step.
+    pub solver_iterations: usize,
+    /// Contact softness: natural frequency (Hz) of robot-robot contacts.
+    pub contact_natural_frequency: f64,
+    /// Contact softness: damping ratio of robot-robot contacts.
+    pub contact_damping_ratio: f64,
+    /// Contact softness against fixed bodies (walls): natural frequency (Hz).
+    pub wall_natural_frequency: f64,
+    /// Contact softness against fixed bodies (walls): damping ratio.
+    pub wall_damping_ratio: f64,
+    /// Maximum speed at which penetrations are pushed out, m/s.
+    pub max_corrective_velocity: f64,
+    /// Friction coefficient of every collider.
+    pub friction: f64,
+    /// Restitution coefficient of every collider.
+    pub restitution: f64,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            dt: 0.1,
+            substeps: 1,
+            prediction_distance: 0.2,
+            solver_iterations: 4,
+            contact_natural_frequency: 30.0,
+            contact_damping_ratio: 10.0,
+            wall_natural_frequency: 60.0,
+            wall_damping_ratio: 10.0,
+            max_corrective_velocity: 3.0,
+            friction: 0.0,
+            restitution: 0.0,
+        }
+    }
+}
+
+/// Where a population's robots start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Spawn {
+    /// Uniform in the rectangle `[min, max]` (clipped to the arena), without overlaps.
+    Uniform {
+        /// Lower corner.
+        min: [f64; 2],
+        /// Upper corner.
+        max: [f64; 2],
+    },
+    /// Gaussian around `center` with standard deviation `sigma` per axis, without overlaps.
+    Cluster {
+        /// Centre of the cluster.
+        center: [f64; 2],
+        /// Standard deviation per axis in m.
+        sigma: f64,
+    },
+}
+
+/// One population: `count` copies of a robot, in a team.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Population {
+    /// Name (defaults to the team's).
+    #[serde(default)]
+    pub name: String,
+    /// Team name; agents of a team share a policy.
+    pub team: String,
+    /// URDF file, relative to the world file.
+    pub robot: PathBuf,
+    /// Number of robots.
+    pub count: usize,
+    /// Where they start (default: uniform over the whole arena).
+    #[serde(default)]
+    pub spawn: Option<Spawn>,
+    /// Initial heading in rad (default: uniform random).
+    #[serde(default)]
+    pub heading: Option<f64>,
+    /// Values overriding the URDF's.
+    #[serde(default)]
+    pub overrides: RobotOverrides,
+}
+
+/// The raw contents of a world file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldFile {
+    /// Default seed of runs in this world.
+    #[serde(default)]
+    pub seed: u64,
+    /// The arena.
+    pub arena: Arena,
+    /// Physics parameters.
+    #[serde(default)]
+    pub physics: Physics,
+    /// The populations, in agent order.
+    #[serde(default, rename = "population")]
+    pub populations: Vec<Population>,
+    /// Task settings (filled by the task modules).
+    #[serde(default)]
+    pub task: Option<crate::task::TaskSpec>,
+}
+
+/// A population with its robot resolved.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResolvedPopulation {
+    /// The population as written.
+    pub spec: Population,
+    /// The robot description (URDF plus overrides, with sources).
+    pub robot_spec: RobotSpec,
+    /// The values the simulation uses.
+    pub robot: Robot,
+    /// Index of its team in [`World::teams`].
+    pub team: usize,
+}
+
+/// A loaded, validated world.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct World {
+    /// The file it came from (or `"<inline>"`).
+    pub file: PathBuf,
+    /// SHA-256 of the file's bytes, hex (identifies the exact world in benchmark output).
+    pub hash: String,
+    /// The raw contents.
+    pub spec: WorldFile,
+    /// Populations with resolved robots.
+    pub populations: Vec<ResolvedPopulation>,
+    /// Team names, in order of first appearance.
+    pub teams: Vec<String>,
+}
+
+impl World {
+    /// Load a world file (robot paths relative to it).
+    pub fn load(path: impl AsRef<Path>) -> Result<World> {
+        let path = path.as_ref();
+        let text = crate::io::read_text(path)?;
+        Self::from_str(&text, path)
+    }
+
+    /// Parse a world from TOML text; `path` names it in errors and anchors relative robot paths.
+    pub fn from_str(text: &str, path: &Path) -> Result<World> {
+        let spec: WorldFile = toml::from_str(text).map_err(|e| {
+            let msg = e.message().to_string();
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+                .unwrap_or(0);
+            Error::input(path, format!("line {line}"), "toml", msg)
+        })?;
+        let hash = hex(&Sha256::digest(text.as_bytes()));
+        Self::from_spec(spec, path, hash)
+    }
+
+    /// Validate a parsed world file and resolve its robots.
+    pub fn from_spec(spec: WorldFile, path: &Path, hash: String) -> Result<World> {
+        let bad = |ctx: &str, field: &str, msg: String| Error::input(path, ctx, field, msg);
+        match spec.arena {
+            Arena::Walled { half_width: h } if !(h.is_finite() && h > 0.0) => {
+                return Err(bad(
+                    "arena",
+                    "half_width",
+                    format!("must be finite and > 0, got {h}"),
+                ))
+            }
+            Arena::Torus { size } if !(size.is_finite() && size > 0.0) => {
+                return Err(bad(
+                    "arena",
+                    "size",
+                    format!("must be finite and > 0, got {size}"),
+                ))
+            }
+            _ => {}
+        }
+        let ph = &spec.physics;
+        for (field, v, min_excl) in [
+            ("dt", ph.dt, 0.0),
+            ("prediction_distance", ph.prediction_distance, -1e-300),
+            (
+                "contact_natural_frequency",
+                ph.contact_natural_frequency,
+                0.0,
+            ),
+            ("contact_damping_ratio", ph.contact_damping_ratio, -1e-300),
+            ("wall_natural_frequency", ph.wall_natural_frequency, 0.0),
+            ("wall_damping_ratio", ph.wall_damping_ratio, -1e-300),
+            ("max_corrective_velocity", ph.max_corrective_velocity, 0.0),
+            ("friction", ph.friction, -1e-300),
+            ("restitution", ph.restitution, -1e-300),
+        ] {
+            if !(v.is_finite() && v > min_excl) {
+                return Err(bad(
+                    "physics",
+                    field,
+                    format!(
+                        "must be finite and {}, got {v}",
+                        if min_excl == 0.0 { "> 0" } else { ">= 0" }
+                    ),
+                ));
+            }
+        }
+        if ph.substeps == 0 || ph.substeps > 64 {
+            return Err(bad(
+                "physics",
+                "substeps",
+                format!("must be in 1..=64, got {}", ph.substeps),
+            ));
+        }
+        if ph.solver_iterations == 0 || ph.solver_iterations > 64 {
+            return Err(bad(
+                "physics",
+                "solver_iterations",
+                format!("must be in 1..=64, got {}", ph.solver_iterations),
+            ));
+        }
+        let base = path.parent().unwrap_or(Path::new("."));
+        let mut teams: Vec<String> = Vec::new();
+        let mut populations = Vec::new();
+        for (i, p) in spec.populations.iter().enumerate() {
+            let mut p = p.clone();
+            if p.name.is_empty() {
+                p.name = p.team.clone();
+            }
+            let ctx = format!("population {} ({})", i, p.name);
+            if p.team.is_empty() {
+                return Err(bad(&ctx, "team", "must not be empty".into()));
+            }
+            if p.count > 100_000 {
+                return Err(bad(
+                    &ctx,
+                    "count",
+                    format!("at most 100000 robots, got {}", p.count),
+                ));
+            }
+            if let Some(h) = p.heading {
+                if !h.is_finite() {
+                    return Err(bad(&ctx, "heading", format!("must be finite, got {h}")));
+                }
+            }
+            let spawn_ok = match &p.spawn {
+                Some(Spawn::Uniform { min, max }) => {
+                    min.iter().chain(max).all(|v| v.is_finite())
+                        && min[0] <= max[0]
+                        && min[1] <= max[1]
+                }
+                Some(Spawn::Cluster { center, sigma }) => {
+                    center.iter().all(|v| v.is_finite()) && sigma.is_finite() && *sigma >= 0.0
+                }
+                None => true,
+            };
+            if !spawn_ok {
+                return Err(bad(
+                    &ctx,
+                    "spawn",
+                    format!(
+                        "needs finite values, min <= max and sigma >= 0, got {:?}",
+                        p.spawn
+                    ),
+                ));
+            }
+            let robot_path = if p.robot.is_absolute() {
+                p.robot.clone()
+            } else {
+                base.join(&p.robot)
+            };
+            let robot_spec = RobotSpec::from_urdf_file(robot_path)?.with_overrides(&p.overrides);
+            let robot = robot_spec.resolve(&format!("{} {}", path.display(), ctx))?;
+            let team = match teams.iter().position(|t| *t == p.team) {
+                Some(t) => t,
+                None => {
+                    teams.push(p.team.clone());
+                    teams.len() - 1
+                }
+            };
+            populations.push(ResolvedPopulation {
+                spec: p,
+                robot_spec,
+                robot,
+                team,
+            });
+        }
+        Ok(World {
+            file: path.to_path_buf(),
+            hash,
+            spec,
+            populations,
+            teams,
+        })
+    }
+
+    /// The arena.
+    pub fn arena(&self) -> Arena {
+        self.spec.arena
+    }
+
+    /// Total number of robots.
+    pub fn agent_count(&self) -> usize {
+        self.populations.iter().map(|p| p.spec.count).sum()
+    }
+
+    /// Index of the team called `name`.
+    pub fn team_index(&self, name: &str) -> Option<usize> {
+        self.teams.iter().position(|t| t == name)
+    }
+
+    /// A copy of this world without the populations of team `team` (e.g. the predators removed).
+    pub fn without_team(&self, team: &str) -> World {
+        let mut spec = self.spec.clone();
+        spec.populations.retain(|p| p.team != team);
+        let mut w = self.clone();
+        w.spec = spec;
+        w.populations.retain(|p| p.spec.team != team);
+        w.teams.retain(|t| t != team);
+        for p in &mut w.populations {
+            p.team = w.teams.iter().position(|t| *t == p.spec.team).unwrap_or(0);
+        }
+        w
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}

@@ -1,0 +1,170 @@
+//! The command line: outputs as documented, bad input as one line on stderr and exit code 2.
+mod common;
+
+use std::process::Command;
+
+fn swarmlens(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmlens"))
+        .args(args)
+        .current_dir(common::root())
+        .output()
+        .expect("run swarmlens")
+}
+
+#[test]
+fn robot_prints_the_derived_spec_as_json() {
+    let out = swarmlens(&["robot", "robots/prey.urdf"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "radius",
+        "mass",
+        "drive",
+        "max_force",
+        "max_speed",
+        "max_turn_rate",
+        "radius_source",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k} in {v}");
+    }
+    assert_eq!(v["radius"], 0.035);
+    assert_eq!(v["drive"], "unicycle");
+}
+
+#[test]
+fn sim_writes_a_trajectory_inside_the_arena_and_a_summary() {
+    let dir = common::tempdir();
+    let out = dir.path().join("run");
+    let o = swarmlens(&[
+        "sim",
+        "--world",
+        "worlds/pursuit_open.toml",
+        "--steps",
+        "40",
+        "--seed",
+        "3",
+        "--controller",
+        "random",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("step,t,agent,team,x,y,theta,vx,vy"));
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 41 * 53);
+    for r in &rows {
+        let x: f64 = r[4].parse().unwrap();
+        let y: f64 = r[5].parse().unwrap();
+        assert!(
+            (-1.0..1.0).contains(&x) && (-1.0..1.0).contains(&y),
+            "{r:?}"
+        );
+    }
+    assert_eq!(rows.iter().filter(|r| r[3] == "predator").count(), 41 * 3);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["steps"], 40);
+    assert_eq!(s["agents"], 53);
+    // the same command again gives the same trajectory, byte for byte
+    let out2 = dir.path().join("run2");
+    let o = swarmlens(&[
+        "sim",
+        "--world",
+        "worlds/pursuit_open.toml",
+        "--steps",
+        "40",
+        "--seed",
+        "3",
+        "--controller",
+        "random",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(out2.join("trajectory.csv")).unwrap()
+    );
+}
+
+fn assert_bad_input(args: &[&str], needle: &str) {
+    let o = swarmlens(args);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{args:?}: {err:?} does not mention {needle:?}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_input_is_one_line_on_stderr_and_exit_code_2_without_partial_output() {
+    let dir = common::tempdir();
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    assert_bad_input(
+        &["sim", "--world", "worlds/nope.toml", "--out", o],
+        "worlds/nope.toml",
+    );
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[arena]\nkind = \"walled\"\nhalf_width = 1.0\nwobble = 3\n",
+    )
+    .unwrap();
+    assert_bad_input(
+        &["sim", "--world", bad.to_str().unwrap(), "--out", o],
+        "wobble",
+    );
+    std::fs::write(&bad, "[arena]\nkind = \"walled\"\nhalf_width = nan\n").unwrap();
+    assert_bad_input(
+        &["sim", "--world", bad.to_str().unwrap(), "--out", o],
+        "half_width",
+    );
+    std::fs::write(&bad, format!("[arena]\nkind = \"torus\"\nsize = 2.0\n[[population]]\nteam = \"a\"\nrobot = \"{}\"\ncount = 2\n", common::root().join("tests/data/robots-real/ROBOTIS-GIT__turtlebot3__turtlebot3_burger.urdf").display())).unwrap();
+    assert_bad_input(
+        &["sim", "--world", bad.to_str().unwrap(), "--out", o],
+        "drive",
+    );
+    assert_bad_input(
+        &[
+            "sim",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--controller",
+            "telepathy",
+            "--out",
+            o,
+        ],
+        "telepathy",
+    );
+    assert_bad_input(&["robot", "tests/data/nope.urdf"], "nope.urdf");
+    assert_bad_input(&["bench", "--what", "nothing"], "nothing");
+    assert!(!out.join("trajectory.csv").exists() && !out.join("summary.json").exists());
+    if out.exists() {
+        assert_eq!(
+            std::fs::read_dir(&out).unwrap().count(),
+            0,
+            "partial output left behind"
+        );
+    }
+}
