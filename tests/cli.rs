@@ -72,6 +72,14 @@ fn sim_writes_a_trajectory_inside_the_arena_and_a_summary() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["steps"], 40);
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let header = metrics.lines().next().unwrap();
+    assert!(
+        header.starts_with("step,t,polarisation,")
+            && header.ends_with("reward_predator,reward_prey"),
+        "{header}"
+    );
+    assert_eq!(metrics.lines().count(), 42);
     assert_eq!(s["agents"], 53);
     // the same command again gives the same trajectory, byte for byte
     let out2 = dir.path().join("run2");
@@ -167,4 +175,75 @@ fn bad_input_is_one_line_on_stderr_and_exit_code_2_without_partial_output() {
             "partial output left behind"
         );
     }
+}
+
+#[test]
+fn obs_prints_the_layout_as_a_list_of_index_name_group() {
+    let out = swarmlens(&[
+        "obs",
+        "--world",
+        "worlds/pursuit_open.toml",
+        "--team",
+        "prey",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let list = v.as_array().unwrap();
+    assert_eq!(list.len(), 54);
+    assert_eq!(list[6]["name"], "pred0.dx");
+    assert_eq!(list[6]["group"], "nearest predator position");
+    assert_eq!(list[6]["index"], 6);
+    assert_bad_input(
+        &[
+            "obs",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--team",
+            "wolves",
+        ],
+        "wolves",
+    );
+}
+
+#[test]
+fn sim_takes_one_controller_per_team() {
+    let dir = common::tempdir();
+    let out = dir.path().join("r");
+    let o = swarmlens(&[
+        "sim",
+        "--world",
+        "worlds/pursuit_walled.toml",
+        "--steps",
+        "20",
+        "--controller",
+        "prey=random,predator=zero",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    // zero controller on a unicycle: a_R = 0 keeps every predator's heading
+    let theta = |step: &str| -> Vec<String> {
+        csv.lines()
+            .filter(|l| l.starts_with(&format!("{step},")) && l.contains(",predator,"))
+            .map(|l| l.split(',').nth(6).unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(theta("0"), theta("20"));
+    assert_bad_input(
+        &[
+            "sim",
+            "--world",
+            "worlds/pursuit_walled.toml",
+            "--controller",
+            "wolves=random",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "wolves",
+    );
 }

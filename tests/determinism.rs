@@ -1,21 +1,16 @@
 //! The same world file and seed give bit-identical trajectories, on one thread or two.
 mod common;
 
-use swarmlens::control::{Controller, Random};
 use swarmlens::sim::{Sim, SimState};
 
 fn run(world: &swarmlens::world::World, seed: u64, steps: usize) -> (Vec<SimState>, usize, u64) {
     let mut sim = Sim::new(world, seed).unwrap();
-    let mut ctl = Random::new(seed);
-    let mask = vec![true; sim.len()];
-    let mut act = vec![[0.0; 2]; sim.len()];
     let mut states = Vec::with_capacity(steps);
     let mut contacts = 0;
-    for _ in 0..steps {
-        ctl.act(&sim, &mask, &mut act).unwrap();
-        contacts += sim.step(&act).unwrap().pairs.len();
+    common::random_steps(&mut sim, seed, steps, |sim, c| {
+        contacts += c.pairs.len();
         states.push(sim.state().clone());
-    }
+    });
     (states, contacts, sim.seam_crossings())
 }
 

@@ -163,15 +163,8 @@ fn a_crowd_under_random_control_keeps_its_contacts() {
     ] {
         let w = common::shipped(world);
         let mut sim = Sim::new(&w, 3).unwrap();
-        let mut ctl = swarmlens::control::Random::new(3);
-        let mask = vec![true; sim.len()];
-        let mut act = vec![[0.0; 2]; sim.len()];
         let mut worst: f64 = 0.0;
-        for _ in 0..500 {
-            use swarmlens::control::Controller;
-            ctl.act(&sim, &mask, &mut act).unwrap();
-            worst = worst.max(sim.step(&act).unwrap().worst_overlap);
-        }
+        common::random_steps(&mut sim, 3, 500, |_, c| worst = worst.max(c.worst_overlap));
         assert!(worst <= 0.15, "{world}: worst overlap {worst}");
     }
 }

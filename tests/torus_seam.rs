@@ -158,20 +158,14 @@ fn three_discs_squeezed_across_the_seam_hold() {
 fn wrap_around_keeps_every_position_inside_the_arena() {
     let w = common::shipped("pursuit_open.toml");
     let mut sim = Sim::new(&w, 11).unwrap();
-    let mut ctl = swarmlens::control::Random::new(11);
-    let mask = vec![true; sim.len()];
-    let mut act = vec![[0.0; 2]; sim.len()];
-    for _ in 0..1000 {
-        use swarmlens::control::Controller;
-        ctl.act(&sim, &mask, &mut act).unwrap();
-        sim.step(&act).unwrap();
+    common::random_steps(&mut sim, 11, 1000, |sim, _| {
         for p in sim.positions() {
             assert!(
                 (-1.0..1.0).contains(&p[0]) && (-1.0..1.0).contains(&p[1]),
                 "outside: {p:?}"
             );
         }
-    }
+    });
     assert!(
         sim.seam_crossings() > 20,
         "only {} seam crossings",

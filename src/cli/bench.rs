@@ -3,11 +3,15 @@
 //! `--what sim`: the shipped world files run unchanged with the random controller (bodies never sleep), one
 //! environment on one thread, and a batch of environments on every core.
 
-use crate::control::{Controller, Random};
+use crate::control::Random;
 use crate::error::{Error, Result};
+use crate::sim::random_actions;
 use crate::sim::Sim;
+use crate::task::Env;
 use crate::world::World;
 use clap::Args;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -20,7 +24,7 @@ pub struct BenchArgs {
     /// Steps per environment.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
-    /// What to measure: sim.
+    /// What to measure: sim (the bare simulation) or env (with observations and rewards).
     #[arg(long, default_value = "sim")]
     pub what: String,
     /// Threads for the batched measurement (default: every core).
@@ -59,63 +63,61 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .map(|n| n.get())
             .unwrap_or(1)
     });
-    match a.what.as_str() {
-        "sim" => {
-            for w in &worlds {
-                let world = World::load(w)?;
-                for (t, envs) in [(1, 1), (threads, threads * a.envs_per_thread.max(1))] {
-                    let m = bench_sim(&world, a.steps, t, envs)?;
-                    println!(
-                        "{}",
-                        serde_json::json!({
-                            "what": "sim",
-                            "world": w.display().to_string(),
-                            "world_hash": world.hash,
-                            "agents": world.agent_count(),
-                            "threads": t,
-                            "envs": envs,
-                            "steps": a.steps,
-                            "agent_steps_per_s": m.0,
-                            "worst_overlap": m.1,
-                        })
-                    );
-                }
-            }
-            Ok(())
-        }
-        other => Err(Error::input(
+    let what = a.what.as_str();
+    if !matches!(what, "sim" | "env") {
+        return Err(Error::input(
             "--what",
             "command line",
             "what",
-            format!("unknown measurement {other:?} (known: sim)"),
-        )),
+            format!("unknown measurement {what:?} (known: sim, env)"),
+        ));
     }
+    for w in &worlds {
+        let world = World::load(w)?;
+        for (t, envs) in [(1, 1), (threads, threads * a.envs_per_thread.max(1))] {
+            let (rate, worst) = match what {
+                "sim" => bench_sim(&world, a.steps, t, envs)?,
+                _ => bench_env(&world, a.steps, t, envs)?,
+            };
+            println!(
+                "{}",
+                serde_json::json!({
+                    "what": what,
+                    "world": w.display().to_string(),
+                    "world_hash": world.hash,
+                    "agents": world.agent_count(),
+                    "threads": t,
+                    "envs": envs,
+                    "steps": a.steps,
+                    "agent_steps_per_s": rate,
+                    "worst_overlap": worst,
+                })
+            );
+        }
+    }
+    Ok(())
 }
 
-/// Agent-steps per second and the worst overlap for `envs` environments of `world` on `threads` threads.
-pub fn bench_sim(world: &World, steps: u64, threads: usize, envs: usize) -> Result<(f64, f64)> {
-    let mut sims = (0..envs)
-        .map(|e| Sim::new(world, world.spec.seed + e as u64))
-        .collect::<Result<Vec<_>>>()?;
-    let chunk = envs.div_ceil(threads.max(1));
-    let start = Instant::now();
-    let worst = std::thread::scope(|s| {
-        let handles: Vec<_> = sims
+/// Run `f(index, item)` over `items` split into `threads` chunks on scoped threads; the maximum of the
+/// results.
+fn par_max<T: Send>(
+    items: &mut [T],
+    threads: usize,
+    f: impl Fn(usize, &mut T) -> Result<f64> + Sync,
+) -> Result<f64> {
+    let chunk = items.len().div_ceil(threads.max(1)).max(1);
+    let f = &f;
+    std::thread::scope(|s| {
+        let handles: Vec<_> = items
             .chunks_mut(chunk)
             .enumerate()
             .map(|(k, part)| {
                 s.spawn(move || -> Result<f64> {
-                    let mut worst: f64 = 0.0;
-                    for (e, sim) in part.iter_mut().enumerate() {
-                        let mut ctl = Random::new((k * chunk + e) as u64);
-                        let mask = vec![true; sim.len()];
-                        let mut act = vec![[0.0; 2]; sim.len()];
-                        for _ in 0..steps {
-                            ctl.act(sim, &mask, &mut act)?;
-                            worst = worst.max(sim.step(&act)?.worst_overlap);
-                        }
+                    let mut m: f64 = 0.0;
+                    for (e, item) in part.iter_mut().enumerate() {
+                        m = m.max(f(k * chunk + e, item)?);
                     }
-                    Ok(worst)
+                    Ok(m)
                 })
             })
             .collect();
@@ -126,8 +128,58 @@ pub fn bench_sim(world: &World, steps: u64, threads: usize, envs: usize) -> Resu
                     .unwrap_or_else(|_| Err(Error::Invalid("bench thread panicked".into())))
             })
             .try_fold(0.0f64, |m, r| r.map(|w| m.max(w)))
+    })
+}
+
+/// Agent-steps per second and the worst overlap: the bare simulation (random actions, no observations).
+pub fn bench_sim(world: &World, steps: u64, threads: usize, envs: usize) -> Result<(f64, f64)> {
+    let mut sims = (0..envs)
+        .map(|e| Sim::new(world, world.spec.seed + e as u64))
+        .collect::<Result<Vec<_>>>()?;
+    let start = Instant::now();
+    let worst = par_max(&mut sims, threads, |e, sim| {
+        let mut rng = ChaCha8Rng::seed_from_u64(e as u64);
+        let mut act = vec![[0.0; 2]; sim.len()];
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            random_actions(&mut rng, &mut act);
+            worst = worst.max(sim.step(&act)?.worst_overlap);
+        }
+        Ok(worst)
     })?;
-    let secs = start.elapsed().as_secs_f64();
     let agent_steps = (envs * world.agent_count()) as f64 * steps as f64;
-    Ok((agent_steps / secs, worst))
+    Ok((agent_steps / start.elapsed().as_secs_f64(), worst))
+}
+
+/// Agent-steps per second and the worst overlap: the task environment with every team's observations and
+/// rewards (random actions), episodes reset when done.
+pub fn bench_env(world: &World, steps: u64, threads: usize, envs: usize) -> Result<(f64, f64)> {
+    let mut all = (0..envs)
+        .map(|e| Env::new(world, world.spec.seed + e as u64))
+        .collect::<Result<Vec<_>>>()?;
+    let start = Instant::now();
+    let worst = par_max(&mut all, threads, |e, env| {
+        let mut ctl = Random::new(e as u64, 0);
+        let teams = env.team_names().len();
+        let mut obs = Vec::new();
+        let mut acts: Vec<Vec<f32>> = (0..teams)
+            .map(|t| vec![0.0; 2 * env.members(t).len()])
+            .collect();
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            for (t, a) in acts.iter_mut().enumerate() {
+                env.observe(t, &mut obs);
+                ctl.fill(a);
+            }
+            let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+            let info = env.step(&refs)?;
+            worst = worst.max(info.contacts.worst_overlap);
+            if info.done {
+                env.reset(e as u64 + env.sim().step_count())?;
+            }
+        }
+        Ok(worst)
+    })?;
+    let agent_steps = (envs * world.agent_count()) as f64 * steps as f64;
+    Ok((agent_steps / start.elapsed().as_secs_f64(), worst))
 }

@@ -5,8 +5,10 @@
 pub mod bench;
 pub mod sim;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::robot::RobotSpec;
+use crate::task::Env;
+use crate::world::World;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -27,6 +29,15 @@ pub enum Command {
         /// The URDF file.
         file: PathBuf,
     },
+    /// Print a team's observation layout as JSON: a list of `{index, name, group}`.
+    Obs {
+        /// The world file.
+        #[arg(long)]
+        world: PathBuf,
+        /// The team (default: the world's first team).
+        #[arg(long)]
+        team: Option<String>,
+    },
     /// Run a world with a controller and write its trajectory.
     Sim(sim::SimArgs),
     /// Measure throughput on world files (one JSON line per measurement).
@@ -39,6 +50,30 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Robot { file } => {
             let spec = RobotSpec::from_urdf_file(file)?;
             println!("{}", spec.to_json());
+            Ok(())
+        }
+        Command::Obs { world, team } => {
+            let w = World::load(&world)?;
+            let env = Env::new(&w, w.spec.seed)?;
+            let t = match team {
+                None => 0,
+                Some(name) => w.team_index(&name).ok_or_else(|| {
+                    Error::input(
+                        &world,
+                        "command line",
+                        "team",
+                        format!("unknown team {name:?} (teams: {})", w.teams.join(", ")),
+                    )
+                })?,
+            };
+            let list: Vec<serde_json::Value> = env
+                .obs_layout(t)
+                .slots
+                .iter()
+                .enumerate()
+                .map(|(i, s)| serde_json::json!({"index": i, "name": s.name, "group": s.group}))
+                .collect();
+            println!("{}", serde_json::Value::Array(list));
             Ok(())
         }
         Command::Sim(a) => sim::run(&a),

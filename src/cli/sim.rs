@@ -1,11 +1,12 @@
-//! `swarmlens sim`: run a world with a controller, write `trajectory.csv` and `summary.json`.
+//! `swarmlens sim`: run a world with controllers, write `trajectory.csv`, `metrics.csv` and `summary.json`.
 
-use crate::control;
+use crate::control::{self, ControllerSpec};
 use crate::error::Result;
 use crate::io::{create_dir, write_atomic, write_atomic_with};
-use crate::sim::Sim;
+use crate::task::Env;
 use crate::world::World;
 use clap::Args;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Arguments of `swarmlens sim`.
@@ -20,7 +21,7 @@ pub struct SimArgs {
     /// Seed (default: the world file's).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Controller for every team: zero or random.
+    /// Controller for every team (zero, random) or per team (`prey=random,predator=zero`).
     #[arg(long, default_value = "random")]
     pub controller: String,
     /// Output directory (created if needed).
@@ -32,45 +33,76 @@ pub struct SimArgs {
 pub fn run(a: &SimArgs) -> Result<()> {
     let world = World::load(&a.world)?;
     let seed = a.seed.unwrap_or(world.spec.seed);
-    let mut controller = control::by_name(&a.controller, seed)?;
-    let mut sim = Sim::new(&world, seed)?;
-    let n = sim.len();
-    let dt = sim.physics().dt;
-    let mask = vec![true; n];
-    let mut actions = vec![[0.0; 2]; n];
-    let mut csv = String::with_capacity((a.steps as usize + 1) * n * 64);
-    csv.push_str("step,t,agent,team,x,y,theta,vx,vy\n");
-    let mut contact_steps = 0u64;
-    let mut wall_steps = 0u64;
-    let mut worst = sim.contacts().worst_overlap;
+    let spec = ControllerSpec::parse(&a.controller)?;
+    let mut env = Env::new(&world, seed)?;
+    let mut ctls = control::build(&spec, &env, seed)?;
+    let n = env.sim().len();
+    let dt = env.sim().physics().dt;
+    let names = env.task().metric_names();
+    let teams = env.team_names().to_vec();
+    let mut traj = String::with_capacity((a.steps as usize + 1) * n * 64);
+    traj.push_str("step,t,agent,team,x,y,theta,vx,vy\n");
+    let mut metrics = String::from("step,t");
+    for m in names {
+        let _ = write!(metrics, ",{m}");
+    }
+    for t in &teams {
+        let _ = write!(metrics, ",reward_{t}");
+    }
+    metrics.push('\n');
+    let mut actions = vec![Vec::new(); teams.len()];
+    let (mut contact_steps, mut wall_steps) = (0u64, 0u64);
+    let mut worst = env.sim().contacts().worst_overlap;
+    let mut returns = vec![0.0f64; teams.len()];
     let start = std::time::Instant::now();
-    write_rows(&mut csv, &sim, &world, dt);
+    write_rows(&mut traj, &env, dt);
+    write_metrics(&mut metrics, &mut env, dt, &vec![0.0; teams.len()]);
     for _ in 0..a.steps {
-        controller.act(&sim, &mask, &mut actions)?;
-        let c = sim.step(&actions)?;
-        contact_steps += c.pairs.len() as u64;
-        wall_steps += c.walls.len() as u64;
-        worst = worst.max(c.worst_overlap);
-        write_rows(&mut csv, &sim, &world, dt);
+        control::act_all(&mut ctls, &mut env, &mut actions)?;
+        let refs: Vec<&[f32]> = actions.iter().map(|v| v.as_slice()).collect();
+        let info = env.step(&refs)?;
+        contact_steps += info.contacts.pairs.len() as u64;
+        wall_steps += info.contacts.walls.len() as u64;
+        worst = worst.max(info.contacts.worst_overlap);
+        let mean: Vec<f64> = info
+            .rewards
+            .iter()
+            .map(|r| r.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64)
+            .collect();
+        for (ret, m) in returns.iter_mut().zip(&mean) {
+            *ret += m;
+        }
+        write_rows(&mut traj, &env, dt);
+        write_metrics(&mut metrics, &mut env, dt, &mean);
     }
     let secs = start.elapsed().as_secs_f64();
+    let last = env.metrics();
+    let final_metrics: serde_json::Map<String, serde_json::Value> = names
+        .iter()
+        .zip(&last)
+        .map(|(k, v)| (k.to_string(), (*v).into()))
+        .collect();
     let summary = serde_json::json!({
         "world": world.file.display().to_string(),
         "world_hash": world.hash,
+        "task": env.task().name(),
         "seed": seed,
         "steps": a.steps,
         "dt": dt,
         "agents": n,
-        "teams": world.teams,
+        "teams": teams,
         "controller": a.controller,
+        "mean_return_per_agent": teams.iter().cloned().zip(returns).collect::<std::collections::BTreeMap<_, _>>(),
+        "final_metrics": final_metrics,
         "contact_pair_steps": contact_steps,
         "wall_contact_steps": wall_steps,
-        "seam_crossings": sim.seam_crossings(),
+        "seam_crossings": env.sim().seam_crossings(),
         "worst_overlap": worst,
         "wall_seconds": secs,
     });
     create_dir(&a.out)?;
-    write_atomic(a.out.join("trajectory.csv"), csv.as_bytes())?;
+    write_atomic(a.out.join("trajectory.csv"), traj.as_bytes())?;
+    write_atomic(a.out.join("metrics.csv"), metrics.as_bytes())?;
     write_atomic_with(a.out.join("summary.json"), |w| {
         serde_json::to_writer_pretty(&mut *w, &summary)?;
         writeln!(w)
@@ -79,10 +111,11 @@ pub fn run(a: &SimArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_rows(csv: &mut String, sim: &Sim, world: &World, dt: f64) {
-    use std::fmt::Write;
+fn write_rows(csv: &mut String, env: &Env, dt: f64) {
+    let sim = env.sim();
     let step = sim.step_count();
     let t = step as f64 * dt;
+    let teams = env.team_names();
     for (i, ((p, v), th)) in sim
         .positions()
         .iter()
@@ -90,11 +123,23 @@ fn write_rows(csv: &mut String, sim: &Sim, world: &World, dt: f64) {
         .zip(sim.headings())
         .enumerate()
     {
-        let team = &world.teams[sim.agents()[i].team];
+        let team = &teams[sim.agents()[i].team];
         let _ = writeln!(
             csv,
             "{step},{t:.3},{i},{team},{:.6},{:.6},{:.6},{:.6},{:.6}",
             p[0], p[1], th, v[0], v[1]
         );
     }
+}
+
+fn write_metrics(csv: &mut String, env: &mut Env, dt: f64, rewards: &[f64]) {
+    let step = env.sim().step_count();
+    let _ = write!(csv, "{step},{:.3}", step as f64 * dt);
+    for m in env.metrics() {
+        let _ = write!(csv, ",{m:.6}");
+    }
+    for r in rewards {
+        let _ = write!(csv, ",{r:.6}");
+    }
+    csv.push('\n');
 }

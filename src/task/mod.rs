@@ -40,7 +40,12 @@ pub enum Task {
     Assembly(Box<assembly::Assembly>),
     /// Pursuit-evasion.
     Pursuit(pursuit::Pursuit),
+    /// No task (a world without a `[task]` section): no observation, no reward, contact metrics only.
+    Free,
 }
+
+/// Names of the metrics of a world without a task.
+pub const FREE_METRICS: [&str; 2] = ["contacts", "wall_contacts"];
 
 impl Task {
     /// The task's name.
@@ -48,6 +53,7 @@ impl Task {
         match self {
             Task::Assembly(_) => "assembly",
             Task::Pursuit(_) => "pursuit",
+            Task::Free => "free",
         }
     }
     /// Observation length (the same for every team of a task).
@@ -55,6 +61,7 @@ impl Task {
         match self {
             Task::Assembly(a) => a.obs_len(),
             Task::Pursuit(p) => p.obs_len(),
+            Task::Free => 0,
         }
     }
     /// Names of the metrics, in the order [`Env::metrics`] gives them.
@@ -62,6 +69,7 @@ impl Task {
         match self {
             Task::Assembly(_) => &assembly::METRICS,
             Task::Pursuit(_) => &pursuit::METRICS,
+            Task::Free => &FREE_METRICS,
         }
     }
     /// Steps per episode.
@@ -69,6 +77,7 @@ impl Task {
         match self {
             Task::Assembly(a) => a.spec.episode_steps,
             Task::Pursuit(p) => p.spec.episode_steps,
+            Task::Free => u64::MAX,
         }
     }
 }
@@ -167,19 +176,12 @@ pub struct Env {
 }
 
 impl Env {
-    /// An environment of `world` (which must have a `[task]` section), reset with `seed`.
+    /// An environment of `world`, reset with `seed` (a world without a `[task]` section gets [`Task::Free`]).
     pub fn new(world: &World, seed: u64) -> Result<Env> {
-        let spec = world.spec.task.clone().ok_or_else(|| {
-            Error::input(
-                &world.file,
-                "task",
-                "kind",
-                "this world has no [task] section (assembly or pursuit)",
-            )
-        })?;
         let n: usize = world.agent_count();
-        let task = match spec {
-            TaskSpec::Assembly(s) => {
+        let task = match world.spec.task.clone() {
+            None => Task::Free,
+            Some(TaskSpec::Assembly(s)) => {
                 if world.arena().is_torus() {
                     return Err(Error::input(
                         &world.file,
@@ -195,7 +197,7 @@ impl Env {
                     world.arena().half_width(),
                 )?))
             }
-            TaskSpec::Pursuit(s) => {
+            Some(TaskSpec::Pursuit(s)) => {
                 Task::Pursuit(pursuit::Pursuit::new(s, &world.teams, &world.file)?)
             }
         };
@@ -253,6 +255,7 @@ impl Env {
             .map(|t| match &task {
                 Task::Assembly(a) => a.layout(t),
                 Task::Pursuit(p) => p.layout(t),
+                Task::Free => ObsLayout::new("free", t),
             })
             .collect();
         let sim = Sim::new(world, seed)?;
@@ -384,7 +387,7 @@ impl Env {
     pub fn scene(&self) -> Scene<'_> {
         let occupied: &[bool] = match &self.task {
             Task::Assembly(a) => a.occupied(),
-            Task::Pursuit(_) => &[],
+            Task::Pursuit(_) | Task::Free => &[],
         };
         Scene {
             task: &self.task,
@@ -397,7 +400,7 @@ impl Env {
     pub fn snapshot(&self) -> Snapshot {
         let occupied = match &self.task {
             Task::Assembly(a) => a.occupied().to_vec(),
-            Task::Pursuit(_) => Vec::new(),
+            Task::Pursuit(_) | Task::Free => Vec::new(),
         };
         Snapshot {
             state: self.sim.state().clone(),
@@ -420,6 +423,7 @@ impl Env {
         match scene.task {
             Task::Assembly(a) => a.observe(&scene.view, o, scene.occupied, &mut scratch.asm, out),
             Task::Pursuit(p) => p.observe(&scene.view, o, &mut scratch.asm.neighbours, out),
+            Task::Free => {}
         }
         for &(i, v) in &self.overrides[o.team] {
             out[i] = v;
@@ -504,6 +508,7 @@ impl Env {
                     );
                 }
             }
+            Task::Free => {}
         }
         let rewards = self
             .members
@@ -525,6 +530,9 @@ impl Env {
         match &self.task {
             Task::Assembly(a) => a.metrics(&view, &contacts, &mut out),
             Task::Pursuit(p) => p.metrics(&view, &contacts, &mut Vec::new(), &mut out),
+            Task::Free => {
+                out.extend_from_slice(&[contacts.pairs.len() as f64, contacts.walls.len() as f64])
+            }
         }
         out
     }

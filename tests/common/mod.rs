@@ -29,3 +29,20 @@ pub fn tempdir() -> tempfile::TempDir {
 pub fn p(s: &str) -> &Path {
     Path::new(s)
 }
+
+/// Step `sim` `steps` times with uniform random actions from `seed`, calling `f` after each step.
+pub fn random_steps(
+    sim: &mut swarmlens::sim::Sim,
+    seed: u64,
+    steps: usize,
+    mut f: impl FnMut(&swarmlens::sim::Sim, &swarmlens::sim::Contacts),
+) {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut act = vec![[0.0; 2]; sim.len()];
+    for _ in 0..steps {
+        swarmlens::sim::random_actions(&mut rng, &mut act);
+        let c = sim.step(&act).unwrap().clone();
+        f(sim, &c);
+    }
+}

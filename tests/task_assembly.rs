@@ -1,0 +1,264 @@
+//! Shape assembly: occupancy, the observation and the three reward conditions on hand-built scenes.
+mod common;
+
+use std::path::PathBuf;
+use swarmlens::task::assembly::{Assembly, AssemblySpec, PlacementSpec};
+use swarmlens::task::view::View;
+use swarmlens::world::Arena;
+
+const ARENA: Arena = Arena::Walled { half_width: 2.0 };
+
+fn spec(occupancy_factor: f64) -> AssemblySpec {
+    AssemblySpec {
+        shape: PathBuf::from("shapes/square.toml"),
+        train_shapes: vec![],
+        randomise: false,
+        max_rotation: 0.0,
+        max_offset: 0.0,
+        placement: PlacementSpec::default(),
+        episode_steps: 200,
+        r_sense: 0.4,
+        n_neighbours: 6,
+        n_cells: 80,
+        delta: 0.05,
+        occupancy_factor,
+        r_avoid: Some(0.2),
+    }
+}
+
+/// The 10 x 10 square of 0.1 m cells (centres at -0.45 … 0.45), r_avoid 0.2, r_sense 0.4.
+fn square(occupancy_factor: f64, n: usize) -> Assembly {
+    Assembly::new(
+        spec(occupancy_factor),
+        &common::root().join("tests/data/x.toml"),
+        n,
+        2.0,
+    )
+    .unwrap()
+}
+
+struct Scene {
+    p: Vec<[f64; 2]>,
+    v: Vec<[f64; 2]>,
+    h: Vec<f64>,
+    t: Vec<usize>,
+}
+
+impl Scene {
+    fn new(p: &[[f64; 2]]) -> Self {
+        Scene {
+            p: p.to_vec(),
+            v: vec![[0.0; 2]; p.len()],
+            h: vec![0.0; p.len()],
+            t: vec![0; p.len()],
+        }
+    }
+    fn view(&self) -> View<'_> {
+        View {
+            arena: ARENA,
+            positions: &self.p,
+            velocities: &self.v,
+            headings: &self.h,
+            teams: &self.t,
+        }
+    }
+}
+
+fn reward(a: &mut Assembly, s: &Scene, i: usize) -> f64 {
+    a.update_occupancy(&s.p);
+    let view = s.view();
+    a.reward(
+        &view,
+        &view.observer(i),
+        a.occupied(),
+        &mut Default::default(),
+    )
+}
+
+fn observe(a: &mut Assembly, s: &Scene, i: usize) -> Vec<f32> {
+    a.update_occupancy(&s.p);
+    let view = s.view();
+    let mut out = vec![f32::NAN; a.obs_len()];
+    a.observe(
+        &view,
+        &view.observer(i),
+        a.occupied(),
+        &mut Default::default(),
+        &mut out,
+    );
+    out
+}
+
+#[test]
+fn inside_the_shape_with_room_around_is_rewarded_and_outside_is_not() {
+    let mut a = square(0.5, 1);
+    assert_eq!(a.shape().len(), 100);
+    // at a cell centre in the middle: every condition holds (free cells all around, symmetric)
+    assert_eq!(reward(&mut a, &Scene::new(&[[0.05, 0.05]]), 0), 1.0);
+    // outside
+    assert_eq!(reward(&mut a, &Scene::new(&[[1.5, 0.0]]), 0), 0.0);
+    // just outside the inside radius of the corner cell (0.45, 0.45): sqrt(2) * 0.05 = 0.0707
+    assert_eq!(reward(&mut a, &Scene::new(&[[0.51, 0.51]]), 0), 0.0);
+    assert!(a.shape().is_inside([0.49, 0.49]));
+}
+
+#[test]
+fn a_neighbour_closer_than_r_avoid_removes_the_reward() {
+    // every cell occupied: the mean-shift condition holds trivially, only spacing matters
+    let mut a = square(100.0, 2);
+    assert_eq!(
+        reward(&mut a, &Scene::new(&[[0.05, 0.05], [0.25, 0.05]]), 0),
+        1.0,
+        "0.2 apart is not closer than r_avoid"
+    );
+    assert_eq!(
+        reward(&mut a, &Scene::new(&[[0.05, 0.05], [0.19, 0.05]]), 0),
+        0.0
+    );
+    assert_eq!(
+        reward(&mut a, &Scene::new(&[[0.05, 0.05], [0.19, 0.05]]), 1),
+        0.0,
+        "both robots of the pair lose it"
+    );
+}
+
+#[test]
+fn the_mean_shift_condition_is_met_in_the_middle_and_not_at_the_edge() {
+    let mut a = square(0.5, 1);
+    assert_eq!(reward(&mut a, &Scene::new(&[[0.05, 0.05]]), 0), 1.0);
+    // at the edge cell every free cell lies to one side: the weighted mean is far from the robot
+    assert_eq!(reward(&mut a, &Scene::new(&[[0.45, 0.05]]), 0), 0.0);
+    assert!(a.shape().is_inside([0.45, 0.05]));
+}
+
+#[test]
+fn with_no_free_cell_in_range_the_mean_shift_condition_holds() {
+    let mut a = square(100.0, 1);
+    let s = Scene::new(&[[0.45, 0.05]]);
+    assert_eq!(reward(&mut a, &s, 0), 1.0);
+    let o = observe(&mut a, &s, 0);
+    let l = a.layout("robot");
+    let first_cell = l.index("cell0.dx").unwrap();
+    assert!(
+        o[first_cell..].iter().all(|&x| x == 0.0),
+        "cell slots must be zero padding"
+    );
+}
+
+#[test]
+fn a_cell_is_occupied_within_half_r_avoid_of_its_centre() {
+    let mut a = square(0.5, 1);
+    let (c, d) = a.shape().nearest_cell([0.05, 0.05]);
+    assert!(d < 1e-9);
+    for (x, occupied) in [
+        (0.05 + 0.0999, true),
+        (0.05 + 0.1001, false),
+        (0.05 - 0.0999, true),
+        (0.05 - 0.1001, false),
+    ] {
+        a.update_occupancy(&[[x, 0.05]]);
+        assert_eq!(a.occupied()[c], occupied, "robot at x = {x}");
+    }
+}
+
+#[test]
+fn observation_slots_hold_what_their_names_say() {
+    let mut a = square(0.5, 3);
+    let l = a.layout("robot");
+    assert_eq!(l.len(), a.obs_len());
+    assert_eq!(l.len(), 192);
+    let mut s = Scene::new(&[[0.05, 0.05], [0.25, 0.05], [-0.05, 0.35]]);
+    s.v = vec![[0.1, -0.2], [0.3, 0.0], [0.0, 0.0]];
+    let o = observe(&mut a, &s, 0);
+    let at = |n: &str| o[l.index(n).unwrap()] as f64;
+    assert!((at("self.x") - 0.05).abs() < 1e-6 && (at("self.vy") + 0.2).abs() < 1e-6);
+    // neighbours by distance: (0.25, 0.05) at 0.2, then (-0.05, 0.35) at 0.316
+    assert!((at("nb0.dx") - 0.2).abs() < 1e-6 && at("nb0.dy").abs() < 1e-6);
+    assert!((at("nb0.dvx") - 0.2).abs() < 1e-6 && (at("nb0.dvy") - 0.2).abs() < 1e-6);
+    assert!((at("nb1.dx") + 0.1).abs() < 1e-6 && (at("nb1.dy") - 0.3).abs() < 1e-6);
+    assert!(at("nb2.dx") == 0.0 && at("nb5.dvy") == 0.0, "padding");
+    // inside: the target cell's slots are zero
+    assert!(at("target.dx") == 0.0 && at("target.dvx") == 0.0);
+    // free cells nearest first: the first is 0.1 < d away (cells within r_avoid/2 = 0.1 are occupied)
+    let d0 = at("cell0.dx").hypot(at("cell0.dy"));
+    let d1 = at("cell1.dx").hypot(at("cell1.dy"));
+    assert!(d0 > 0.1 && d0 <= d1 + 1e-9, "{d0} {d1}");
+    // outside: the target slots point to the nearest cell, relative velocity -v
+    let mut s = Scene::new(&[[0.8, 0.05]]);
+    s.v = vec![[0.1, 0.2]];
+    let o = observe(&mut a, &s, 0);
+    let at = |n: &str| o[l.index(n).unwrap()] as f64;
+    assert!((at("target.dx") + 0.35).abs() < 1e-6 && at("target.dy").abs() < 1e-6);
+    assert!((at("target.dvx") + 0.1).abs() < 1e-6 && (at("target.dvy") + 0.2).abs() < 1e-6);
+}
+
+#[test]
+fn more_free_cells_than_slots_are_subsampled_evenly_from_nearest_to_farthest() {
+    let mut a = square(0.5, 1);
+    let s = Scene::new(&[[0.05, 0.05]]);
+    let o = observe(&mut a, &s, 0);
+    let l = a.layout("robot");
+    let first = l.index("cell0.dx").unwrap();
+    let d: Vec<f64> = (0..80)
+        .map(|k| (o[first + 2 * k] as f64).hypot(o[first + 2 * k + 1] as f64))
+        .collect();
+    // about 40 free cells lie within 0.4 of a cell centre here: fewer than 80, so the tail is padding
+    let used = d.iter().filter(|&&x| x > 0.0).count();
+    assert!(used > 30 && used < 80, "{used}");
+    assert!(
+        d[..used].windows(2).all(|w| w[0] <= w[1] + 1e-6),
+        "sorted by distance"
+    );
+    // a bigger sensing radius: more than 80 free cells, so an even subsample spanning near to far
+    let mut sp = spec(0.5);
+    sp.r_sense = 0.7;
+    let mut a = Assembly::new(sp, &common::root().join("tests/data/x.toml"), 1, 2.0).unwrap();
+    let o = observe(&mut a, &s, 0);
+    let d: Vec<f64> = (0..80)
+        .map(|k| (o[first + 2 * k] as f64).hypot(o[first + 2 * k + 1] as f64))
+        .collect();
+    assert!(d.iter().all(|&x| x > 0.0), "all 80 slots used");
+    assert!(d.windows(2).all(|w| w[0] <= w[1] + 1e-6));
+    assert!(
+        d[79] > 0.6,
+        "the subsample reaches the far cells: {}",
+        d[79]
+    );
+}
+
+#[test]
+fn randomised_shapes_always_stay_inside_the_arena() {
+    let w = common::world(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 2.4
+        [[population]]
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 30
+        [task]
+        kind = "assembly"
+        shape = "../worlds/shapes/star.toml"
+        train_shapes = ["../worlds/shapes/t.toml", "../worlds/shapes/ring.toml", "../worlds/shapes/cross.toml"]
+        randomise = true
+        "#,
+    );
+    let mut env = swarmlens::task::Env::new(&w, 0).unwrap();
+    let mut names = std::collections::BTreeSet::new();
+    for seed in 0..200 {
+        env.reset(seed).unwrap();
+        let swarmlens::task::Task::Assembly(a) = env.task() else {
+            panic!()
+        };
+        let half = a.shape().l_cell() / 2.0;
+        for c in a.shape().cells() {
+            assert!(
+                c[0].abs() + half <= 2.4 && c[1].abs() + half <= 2.4,
+                "seed {seed}: cell {c:?} leaves the arena"
+            );
+        }
+        names.insert(a.shape().name().to_string());
+    }
+    assert_eq!(names.len(), 3, "every training shape is drawn: {names:?}");
+}
