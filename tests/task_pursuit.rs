@@ -253,14 +253,14 @@ fn a_batch_steps_exactly_like_environments_stepped_one_by_one() {
         }
         for t in 0..2 {
             let obs = batch.observe(t);
-            for e in 0..3 {
+            for (s, b) in single.iter_mut().zip(&obs) {
                 let mut o = Vec::new();
-                single[e].observe(t, &mut o);
-                assert_eq!(o, obs[e]);
+                s.observe(t, &mut o);
+                assert_eq!(&o, b);
             }
         }
     }
-    for e in 0..3 {
-        assert_eq!(batch.envs[e].sim().state(), single[e].sim().state());
+    for (b, s) in batch.envs.iter().zip(&single) {
+        assert_eq!(b.sim().state(), s.sim().state());
     }
 }
