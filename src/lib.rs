@@ -16,9 +16,11 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod io;
+pub mod policy;
 pub mod robot;
 pub mod sim;
 pub mod task;
+pub mod train;
 pub mod world;
 
 pub use error::{Error, Result};

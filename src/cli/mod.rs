@@ -40,6 +40,18 @@ pub enum Command {
     },
     /// Run a world with a controller and write its trajectory.
     Sim(sim::SimArgs),
+    /// Train policies with MADDPG from a config file.
+    Train {
+        /// The training config (`models/NAME/train.toml`).
+        #[arg(long)]
+        config: PathBuf,
+        /// Output directory: log.csv, checkpoint/, model/.
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue from `OUT/checkpoint`.
+        #[arg(long)]
+        resume: bool,
+    },
     /// Measure throughput on world files (one JSON line per measurement).
     Bench(bench::BenchArgs),
 }
@@ -78,5 +90,10 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Sim(a) => sim::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Train {
+            config,
+            out,
+            resume,
+        } => crate::train::run(&config, &out, resume),
     }
 }

@@ -1,0 +1,189 @@
+//! MADDPG as the reference code uses it: one actor and one critic shared by all agents of a team, the critic
+//! local, `Q(o_i, a_i)`, so that it can be evaluated for a single probe later; target networks with soft
+//! updates; Adam; global-norm gradient clipping. Every agent of the team is one row of one batched forward
+//! pass.
+
+use super::adam::{clip_grad_norm, Adam};
+use super::replay::Batch;
+use crate::error::{Error, Result};
+use crate::policy::{Mlp, MlpSpec};
+use candle_core::{Device, Tensor, Var};
+use serde::{Deserialize, Serialize};
+
+fn ce(e: candle_core::Error) -> Error {
+    Error::Invalid(format!("tensor error: {e}"))
+}
+
+/// Learning hyper-parameters of one team.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnConfig {
+    /// Actor learning rate.
+    pub lr_actor: f64,
+    /// Critic learning rate.
+    pub lr_critic: f64,
+    /// Discount.
+    pub gamma: f64,
+    /// Soft-update rate of the target networks.
+    pub tau: f64,
+    /// Global gradient-norm bound.
+    pub grad_clip: f64,
+    /// Adam weight decay (L2).
+    #[serde(default)]
+    pub weight_decay: f64,
+    /// Penalty on the squared actor output in the actor loss (the reference MADDPG's 1e-3).
+    #[serde(default)]
+    pub action_reg: f64,
+}
+
+/// One team's networks and optimisers.
+pub struct Learner {
+    /// The actor.
+    pub actor: Mlp,
+    /// The local critic `Q(o, a)`.
+    pub critic: Mlp,
+    /// Target actor.
+    pub actor_target: Mlp,
+    /// Target critic.
+    pub critic_target: Mlp,
+    /// Adam of the actor.
+    pub opt_actor: Adam,
+    /// Adam of the critic.
+    pub opt_critic: Adam,
+    /// Hyper-parameters.
+    pub cfg: LearnConfig,
+}
+
+/// Losses of one update.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UpdateStats {
+    /// Critic TD loss.
+    pub critic_loss: f64,
+    /// Actor loss (-Q plus regularisation).
+    pub actor_loss: f64,
+}
+
+impl Learner {
+    /// Fresh networks (targets equal to them).
+    pub fn new(
+        actor_spec: MlpSpec,
+        critic_spec: MlpSpec,
+        cfg: LearnConfig,
+        rng: &mut impl rand::Rng,
+    ) -> Result<Self> {
+        let actor = Mlp::new(actor_spec, rng)?;
+        let critic = Mlp::new(critic_spec, rng)?;
+        let actor_target = actor.deep_clone()?;
+        let critic_target = critic.deep_clone()?;
+        let opt_actor = Adam::new(&actor.vars(), cfg.lr_actor, cfg.weight_decay)?;
+        let opt_critic = Adam::new(&critic.vars(), cfg.lr_critic, cfg.weight_decay)?;
+        Ok(Learner {
+            actor,
+            critic,
+            actor_target,
+            critic_target,
+            opt_actor,
+            opt_critic,
+            cfg,
+        })
+    }
+
+    /// One critic and one actor update on `b`, then the soft target updates.
+    pub fn update(&mut self, b: &Batch) -> Result<UpdateStats> {
+        self.update_t(b).map_err(ce)?
+    }
+
+    fn update_t(&mut self, b: &Batch) -> candle_core::Result<Result<UpdateStats>> {
+        let n = b.rew.len();
+        let d = self.actor.spec.input;
+        let a_dim = self.actor.spec.output;
+        let dev = Device::Cpu;
+        let o = Tensor::from_slice(&b.obs, (n, d), &dev)?;
+        let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
+        let a = Tensor::from_slice(&b.act, (n, a_dim), &dev)?;
+        let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
+        // critic: y = r + gamma Q'(o', pi'(o'))
+        let a2 = self.actor_target.forward_t(&o2)?;
+        let q2 = self
+            .critic_target
+            .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
+        let y = (r + (q2 * self.cfg.gamma)?)?.detach();
+        let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
+        let critic_loss = (q - y)?.sqr()?.mean_all()?;
+        let vars = self.critic.vars();
+        let grads = critic_loss.backward()?;
+        let mut g = grads_of(&grads, &vars)?;
+        if let Err(e) = clip_grad_norm(&mut g, self.cfg.grad_clip) {
+            return Ok(Err(e));
+        }
+        if let Err(e) = self.opt_critic.step(&vars, &g) {
+            return Ok(Err(e));
+        }
+        // actor: maximise Q(o, pi(o))
+        let pi = self.actor.forward_t(&o)?;
+        let qpi = self.critic.forward_t(&Tensor::cat(&[&o, &pi], 1)?)?;
+        let mut actor_loss = qpi.mean_all()?.neg()?;
+        if self.cfg.action_reg > 0.0 {
+            actor_loss = (actor_loss + (pi.sqr()?.mean_all()? * self.cfg.action_reg)?)?;
+        }
+        let avars = self.actor.vars();
+        let grads = actor_loss.backward()?;
+        let mut g = grads_of(&grads, &avars)?;
+        if let Err(e) = clip_grad_norm(&mut g, self.cfg.grad_clip) {
+            return Ok(Err(e));
+        }
+        if let Err(e) = self.opt_actor.step(&avars, &g) {
+            return Ok(Err(e));
+        }
+        soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
+        soft_update(&self.critic_target, &self.critic, self.cfg.tau)?;
+        Ok(Ok(UpdateStats {
+            critic_loss: critic_loss.to_scalar::<f32>()? as f64,
+            actor_loss: actor_loss.to_scalar::<f32>()? as f64,
+        }))
+    }
+
+    /// The critic's mean squared TD error on `b` (no update), for diagnostics and tests.
+    pub fn td_error(&self, b: &Batch) -> Result<f64> {
+        (|| -> candle_core::Result<f64> {
+            let n = b.rew.len();
+            let d = self.actor.spec.input;
+            let dev = Device::Cpu;
+            let o = Tensor::from_slice(&b.obs, (n, d), &dev)?;
+            let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
+            let a = Tensor::from_slice(&b.act, (n, self.actor.spec.output), &dev)?;
+            let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
+            let a2 = self.actor_target.forward_t(&o2)?;
+            let q2 = self
+                .critic_target
+                .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
+            let y = (r + (q2 * self.cfg.gamma)?)?;
+            let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
+            Ok((q - y)?.sqr()?.mean_all()?.to_scalar::<f32>()? as f64)
+        })()
+        .map_err(ce)
+    }
+}
+
+fn grads_of(
+    store: &candle_core::backprop::GradStore,
+    vars: &[&Var],
+) -> candle_core::Result<Vec<Tensor>> {
+    vars.iter()
+        .map(|v| {
+            store
+                .get(v.as_tensor())
+                .cloned()
+                .map_or_else(|| v.as_tensor().zeros_like(), Ok)
+        })
+        .collect()
+}
+
+/// `target = tau * source + (1 - tau) * target`, parameter by parameter.
+pub fn soft_update(target: &Mlp, source: &Mlp, tau: f64) -> candle_core::Result<()> {
+    for (t, s) in target.vars().into_iter().zip(source.vars()) {
+        let new = ((s.as_tensor() * tau)? + (t.as_tensor() * (1.0 - tau))?)?;
+        t.set(&new)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,678 @@
+//! Training: MADDPG runs from a config file, with checkpoints that resume bit for bit.
+//!
+//! `swarmlens train --config models/NAME/train.toml --out DIR [--resume]` steps `n_envs` environments
+//! together, feeds every agent of a team through its team's actor in one batch, explores with Gaussian noise
+//! plus random actions (a probability decaying linearly over the episodes), stores per-agent transitions,
+//! and after each episode runs `updates_per_episode` updates per learning team. A CSV log gets one row per
+//! episode; a checkpoint (weights, target networks, Adam moments, replay buffers, random-stream positions,
+//! counters) is written atomically every `checkpoint_every` episodes, and the model directory
+//! (`DIR/model/`) at the end.
+
+pub mod adam;
+pub mod maddpg;
+pub mod replay;
+
+use crate::error::{Error, Result};
+use crate::io::{create_dir, read_text, write_atomic};
+use crate::policy::{save_tensors, Activation, Mlp, MlpSpec};
+use crate::task::{EnvBatch, Task};
+use crate::world::World;
+use candle_core::{Device, Tensor};
+use maddpg::{LearnConfig, Learner};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use replay::{Batch, Replay};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Network shapes of a team.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetConfig {
+    /// Hidden layer widths (actor and critic).
+    pub hidden: Vec<usize>,
+    /// Hidden activation.
+    pub activation: Activation,
+}
+
+/// Exploration schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExploreConfig {
+    /// Standard deviation of the Gaussian action noise.
+    pub noise: f64,
+    /// Probability of a uniformly random action at the first episode.
+    pub random_start: f64,
+    /// ... at and after episode `decay_episodes`.
+    pub random_end: f64,
+    /// Episodes of the linear decay.
+    pub decay_episodes: u64,
+}
+
+/// A training config (`models/NAME/train.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// World file, relative to the config.
+    pub world: PathBuf,
+    /// Master seed.
+    pub seed: u64,
+    /// Episodes.
+    pub episodes: u64,
+    /// Steps per episode (default: the task's).
+    #[serde(default)]
+    pub episode_steps: Option<u64>,
+    /// Environments stepped together.
+    pub n_envs: usize,
+    /// Threads (environments and tensor kernels).
+    pub threads: usize,
+    /// Batch size of an update.
+    pub batch_size: usize,
+    /// Replay capacity in per-agent transitions (per team).
+    pub buffer_size: usize,
+    /// Transitions in a team's buffer before updates start.
+    pub warmup: usize,
+    /// Updates per team after each episode.
+    pub updates_per_episode: usize,
+    /// Checkpoint every this many episodes.
+    pub checkpoint_every: u64,
+    /// Networks.
+    pub net: NetConfig,
+    /// Learning hyper-parameters.
+    pub learn: LearnConfig,
+    /// Exploration.
+    pub explore: ExploreConfig,
+    /// Teams that learn (default: all).
+    #[serde(default)]
+    pub teams: Vec<String>,
+    /// Observation slots masked (zeroed in training and evaluation) per team, by layout pattern.
+    #[serde(default)]
+    pub mask: BTreeMap<String, Vec<String>>,
+}
+
+impl TrainConfig {
+    /// Load a config file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = read_text(path)?;
+        toml::from_str(&text)
+            .map_err(|e| Error::input(path, "toml", "config", e.message().to_string()))
+    }
+}
+
+/// Where a run stands: everything beyond the networks that a resumed run needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Counters {
+    /// Episodes completed.
+    pub episode: u64,
+    /// Updates done per team.
+    pub updates: u64,
+    /// Environment steps done (per environment).
+    pub env_steps: u64,
+    /// Position of the exploration / sampling stream.
+    pub rng_word_pos: u128,
+    /// Seconds of training so far.
+    pub seconds: f64,
+}
+
+/// A training run in memory.
+pub struct Trainer {
+    /// The config.
+    pub cfg: TrainConfig,
+    /// Where the config lives.
+    pub config_path: PathBuf,
+    /// The world.
+    pub world: World,
+    batch: EnvBatch,
+    /// One learner per team (`None`: the team does not learn and acts with a zero action).
+    pub learners: Vec<Option<Learner>>,
+    buffers: Vec<Replay>,
+    masks: Vec<Vec<usize>>,
+    rng: ChaCha8Rng,
+    /// Counters.
+    pub counters: Counters,
+}
+
+fn ce(e: candle_core::Error) -> Error {
+    Error::Invalid(format!("tensor error: {e}"))
+}
+
+/// One episode's log row.
+#[derive(Debug, Clone)]
+pub struct EpisodeLog {
+    /// Episode index (0-based).
+    pub episode: u64,
+    /// Exploration probability used.
+    pub epsilon: f64,
+    /// Mean return per agent, per team.
+    pub returns: Vec<f64>,
+    /// Task metrics at the end of the episode, averaged over environments.
+    pub metrics: Vec<f64>,
+    /// Mean critic loss of the team updates this episode, per team.
+    pub critic_loss: Vec<f64>,
+}
+
+impl Trainer {
+    /// Set up a fresh run from a config file.
+    pub fn new(config_path: &Path) -> Result<Self> {
+        let cfg = TrainConfig::load(config_path)?;
+        let base = config_path.parent().unwrap_or(Path::new("."));
+        let world_path = if cfg.world.is_absolute() {
+            cfg.world.clone()
+        } else {
+            base.join(&cfg.world)
+        };
+        let mut world = World::load(&world_path)?;
+        if let Some(steps) = cfg.episode_steps {
+            match &mut world.spec.task {
+                Some(crate::task::TaskSpec::Assembly(a)) => a.episode_steps = steps,
+                Some(crate::task::TaskSpec::Pursuit(p)) => p.episode_steps = steps,
+                None => {}
+            }
+        }
+        let bad = |field: &str, msg: String| Error::input(config_path, "train", field, msg);
+        if cfg.n_envs == 0 || cfg.threads == 0 || cfg.batch_size == 0 || cfg.checkpoint_every == 0 {
+            return Err(bad(
+                "n_envs",
+                "n_envs, threads, batch_size and checkpoint_every must be > 0".into(),
+            ));
+        }
+        let batch = EnvBatch::new(&world, cfg.n_envs, 0, cfg.threads)?;
+        if matches!(batch.envs[0].task(), Task::Free) {
+            return Err(bad(
+                "world",
+                "the world has no [task] section: nothing to learn".into(),
+            ));
+        }
+        for t in &cfg.teams {
+            if world.team_index(t).is_none() {
+                return Err(bad("teams", format!("unknown team {t:?}")));
+            }
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let env = &batch.envs[0];
+        let d = env.obs_len();
+        let mut learners = Vec::new();
+        let mut buffers = Vec::new();
+        let mut masks = Vec::new();
+        for (t, name) in world.teams.iter().enumerate() {
+            let a = env.action_layout(t).len();
+            let mut mask = Vec::new();
+            if let Some(pats) = cfg.mask.get(name) {
+                for p in pats {
+                    mask.extend(
+                        env.obs_layout(t)
+                            .select(p)
+                            .map_err(|e| bad("mask", e.to_string()))?,
+                    );
+                }
+            }
+            masks.push(mask);
+            let learns = cfg.teams.is_empty() || cfg.teams.contains(name);
+            learners.push(if learns {
+                let actor = MlpSpec {
+                    input: d,
+                    hidden: cfg.net.hidden.clone(),
+                    output: a,
+                    hidden_activation: cfg.net.activation,
+                    output_activation: Activation::Tanh,
+                };
+                let critic = MlpSpec {
+                    input: d + a,
+                    hidden: cfg.net.hidden.clone(),
+                    output: 1,
+                    hidden_activation: cfg.net.activation,
+                    output_activation: Activation::None,
+                };
+                Some(Learner::new(actor, critic, cfg.learn.clone(), &mut rng)?)
+            } else {
+                None
+            });
+            buffers.push(Replay::new(d, a, cfg.buffer_size));
+        }
+        for k in cfg.mask.keys() {
+            if world.team_index(k).is_none() {
+                return Err(bad("mask", format!("unknown team {k:?}")));
+            }
+        }
+        rng.set_stream(1);
+        let counters = Counters {
+            episode: 0,
+            updates: 0,
+            env_steps: 0,
+            rng_word_pos: rng.get_word_pos(),
+            seconds: 0.0,
+        };
+        Ok(Trainer {
+            cfg,
+            config_path: config_path.to_path_buf(),
+            world,
+            batch,
+            learners,
+            buffers,
+            masks,
+            rng,
+            counters,
+        })
+    }
+
+    /// The exploration probability at episode `k`.
+    pub fn epsilon(&self, k: u64) -> f64 {
+        let e = &self.cfg.explore;
+        let f = if e.decay_episodes == 0 {
+            1.0
+        } else {
+            (k as f64 / e.decay_episodes as f64).min(1.0)
+        };
+        e.random_start + (e.random_end - e.random_start) * f
+    }
+
+    /// Run one episode: rollouts in every environment, then the updates. Returns its log row.
+    pub fn episode(&mut self) -> Result<EpisodeLog> {
+        let k = self.counters.episode;
+        let eps = self.epsilon(k);
+        let n_envs = self.cfg.n_envs;
+        for (e, env) in self.batch.envs.iter_mut().enumerate() {
+            env.reset(
+                self.cfg
+                    .seed
+                    .wrapping_mul(1_000_003)
+                    .wrapping_add(k * n_envs as u64 + e as u64),
+            )?;
+        }
+        let teams = self.world.teams.len();
+        let steps = self.batch.envs[0].task().episode_steps();
+        let d = self.batch.envs[0].obs_len();
+        let mut obs: Vec<Vec<f32>> = (0..teams).map(|t| self.observe_team(t)).collect();
+        let mut returns = vec![0.0f64; teams];
+        for _ in 0..steps {
+            let mut acts = Vec::with_capacity(teams);
+            for t in 0..teams {
+                let rows = obs[t].len() / d.max(1);
+                let a = self.act(t, &obs[t], rows, eps)?;
+                acts.push(a);
+            }
+            let per_env: Vec<Vec<Vec<f32>>> = (0..n_envs)
+                .map(|e| {
+                    (0..teams)
+                        .map(|t| {
+                            let m = 2 * self.batch.envs[e].members(t).len();
+                            acts[t][e * m..(e + 1) * m].to_vec()
+                        })
+                        .collect()
+                })
+                .collect();
+            let infos = self.batch.step(&per_env)?;
+            for t in 0..teams {
+                let next = self.observe_team(t);
+                let rew: Vec<f32> = infos
+                    .iter()
+                    .flat_map(|i| i.rewards[t].iter().copied())
+                    .collect();
+                returns[t] += rew.iter().map(|&r| r as f64).sum::<f64>() / rew.len().max(1) as f64;
+                if self.learners[t].is_some() {
+                    self.buffers[t].push(&obs[t], &acts[t], &rew, &next);
+                }
+                obs[t] = next;
+            }
+            self.counters.env_steps += 1;
+        }
+        let mut metrics = vec![0.0; self.batch.envs[0].task().metric_names().len()];
+        for env in self.batch.envs.iter_mut() {
+            for (m, v) in metrics.iter_mut().zip(env.metrics()) {
+                *m += v / n_envs as f64;
+            }
+        }
+        let mut critic_loss = vec![f64::NAN; teams];
+        let mut b = Batch::default();
+        let mut did_update = false;
+        for t in 0..teams {
+            if self.learners[t].is_none()
+                || self.buffers[t].len() < self.cfg.warmup.max(self.cfg.batch_size)
+            {
+                continue;
+            }
+            let mut sum = 0.0;
+            for _ in 0..self.cfg.updates_per_episode {
+                self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
+                let l = self.learners[t]
+                    .as_mut()
+                    .ok_or_else(|| Error::Invalid("no learner".into()))?;
+                sum += l.update(&b)?.critic_loss;
+            }
+            critic_loss[t] = sum / self.cfg.updates_per_episode.max(1) as f64;
+            did_update = true;
+        }
+        if did_update {
+            self.counters.updates += self.cfg.updates_per_episode as u64;
+        }
+        self.counters.episode += 1;
+        self.counters.rng_word_pos = self.rng.get_word_pos();
+        Ok(EpisodeLog {
+            episode: k,
+            epsilon: eps,
+            returns,
+            metrics,
+            critic_loss,
+        })
+    }
+
+    /// Observations of team `t` stacked over environments, masked slots zeroed.
+    fn observe_team(&mut self, t: usize) -> Vec<f32> {
+        let d = self.batch.envs[0].obs_len();
+        let mut all: Vec<f32> = self.batch.observe(t).concat();
+        if !self.masks[t].is_empty() {
+            for row in all.chunks_mut(d.max(1)) {
+                for &i in &self.masks[t] {
+                    row[i] = 0.0;
+                }
+            }
+        }
+        all
+    }
+
+    /// Exploring actions of team `t` for `rows` observations.
+    fn act(&mut self, t: usize, obs: &[f32], rows: usize, eps: f64) -> Result<Vec<f32>> {
+        let Some(l) = &self.learners[t] else {
+            return Ok(vec![0.0; 2 * rows]);
+        };
+        let mut a = l.actor.forward_rows(obs, rows)?;
+        let noise = self.cfg.explore.noise;
+        for row in a.chunks_mut(2) {
+            if self.rng.random::<f64>() < eps {
+                for x in row.iter_mut() {
+                    *x = self.rng.random_range(-1.0..=1.0);
+                }
+            } else {
+                for x in row.iter_mut() {
+                    let g: f64 = self.rng.sample(rand_distr::StandardNormal);
+                    *x = (*x as f64 + noise * g).clamp(-1.0, 1.0) as f32;
+                }
+            }
+        }
+        Ok(a)
+    }
+
+    /// Write a checkpoint into `dir` atomically (a temporary directory renamed over it).
+    pub fn save_checkpoint(&self, dir: &Path) -> Result<()> {
+        let parent = dir.parent().unwrap_or(Path::new("."));
+        create_dir(parent)?;
+        let tmp = parent.join(format!(
+            ".{}.tmp",
+            dir.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        ));
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        }
+        create_dir(&tmp)?;
+        for (t, name) in self.world.teams.iter().enumerate() {
+            if let Some(l) = &self.learners[t] {
+                let mut ts = Vec::new();
+                for (prefix, net) in [
+                    ("actor", &l.actor),
+                    ("critic", &l.critic),
+                    ("actor_target", &l.actor_target),
+                    ("critic_target", &l.critic_target),
+                ] {
+                    for (n, x) in net.named_tensors() {
+                        ts.push((format!("{prefix}.{n}"), x));
+                    }
+                }
+                for (prefix, opt) in [("adam_actor", &l.opt_actor), ("adam_critic", &l.opt_critic)]
+                {
+                    for (i, (m, v)) in opt.m.iter().zip(&opt.v).enumerate() {
+                        ts.push((format!("{prefix}.m.{i}"), m.clone()));
+                        ts.push((format!("{prefix}.v.{i}"), v.clone()));
+                    }
+                    ts.push((
+                        format!("{prefix}.t"),
+                        Tensor::new(&[opt.t as f64], &Device::Cpu).map_err(ce)?,
+                    ));
+                }
+                save_tensors(tmp.join(format!("learner_{name}.safetensors")), &ts)?;
+                crate::io::write_atomic_with(tmp.join(format!("replay_{name}.bin")), |w| {
+                    self.buffers[t].write(w)
+                })?;
+            }
+        }
+        write_atomic(
+            tmp.join("counters.json"),
+            serde_json::to_string_pretty(&self.counters)
+                .map_err(|e| Error::Invalid(e.to_string()))?
+                .as_bytes(),
+        )?;
+        let old = parent.join(format!(
+            ".{}.old",
+            dir.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        ));
+        if dir.exists() {
+            if old.exists() {
+                std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
+            }
+            std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
+        }
+        std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
+        }
+        Ok(())
+    }
+
+    /// Restore a checkpoint written by [`Self::save_checkpoint`] into this (freshly made) trainer.
+    pub fn load_checkpoint(&mut self, dir: &Path) -> Result<()> {
+        let cpath = dir.join("counters.json");
+        self.counters = serde_json::from_str(&read_text(&cpath)?)
+            .map_err(|e| Error::input(&cpath, "json", "counters", e.to_string()))?;
+        for (t, name) in self.world.teams.clone().iter().enumerate() {
+            let Some(l) = &mut self.learners[t] else {
+                continue;
+            };
+            let p = dir.join(format!("learner_{name}.safetensors"));
+            let ts = candle_core::safetensors::load(&p, &Device::Cpu)
+                .map_err(|e| Error::input(&p, "safetensors", "file", e.to_string()))?;
+            let pick = |prefix: &str| -> std::collections::HashMap<String, Tensor> {
+                ts.iter()
+                    .filter_map(|(k, v)| {
+                        k.strip_prefix(&format!("{prefix}."))
+                            .map(|s| (s.to_string(), v.clone()))
+                    })
+                    .collect()
+            };
+            l.actor = Mlp::from_tensors(&pick("actor"), l.actor.spec.clone(), &p)?;
+            l.critic = Mlp::from_tensors(&pick("critic"), l.critic.spec.clone(), &p)?;
+            l.actor_target = Mlp::from_tensors(&pick("actor_target"), l.actor.spec.clone(), &p)?;
+            l.critic_target = Mlp::from_tensors(&pick("critic_target"), l.critic.spec.clone(), &p)?;
+            for (prefix, opt) in [
+                ("adam_actor", &mut l.opt_actor),
+                ("adam_critic", &mut l.opt_critic),
+            ] {
+                for i in 0..opt.m.len() {
+                    let get = |k: String| {
+                        ts.get(&k)
+                            .cloned()
+                            .ok_or_else(|| Error::input(&p, "safetensors", &k, "missing"))
+                    };
+                    opt.m[i] = get(format!("{prefix}.m.{i}"))?;
+                    opt.v[i] = get(format!("{prefix}.v.{i}"))?;
+                }
+                let tt = ts.get(&format!("{prefix}.t")).ok_or_else(|| {
+                    Error::input(&p, "safetensors", format!("{prefix}.t"), "missing")
+                })?;
+                opt.t = tt
+                    .to_vec1::<f64>()
+                    .map_err(ce)?
+                    .first()
+                    .copied()
+                    .unwrap_or(0.0) as u64;
+            }
+            let rp = dir.join(format!("replay_{name}.bin"));
+            let mut f =
+                std::io::BufReader::new(std::fs::File::open(&rp).map_err(|e| Error::io(&rp, e))?);
+            self.buffers[t] = Replay::read(&mut f, &rp)?;
+        }
+        self.rng.set_word_pos(self.counters.rng_word_pos);
+        Ok(())
+    }
+
+    /// Write the model directory: actor and critic per learning team and `model.json`.
+    pub fn save_model(&self, dir: &Path, final_metrics: serde_json::Value) -> Result<()> {
+        create_dir(dir)?;
+        let env = &self.batch.envs[0];
+        let single = self.world.teams.len() == 1;
+        let mut teams = serde_json::Map::new();
+        for (t, name) in self.world.teams.iter().enumerate() {
+            let Some(l) = &self.learners[t] else { continue };
+            let (af, cf) = if single {
+                (
+                    "actor.safetensors".to_string(),
+                    "critic.safetensors".to_string(),
+                )
+            } else {
+                (
+                    format!("actor_{name}.safetensors"),
+                    format!("critic_{name}.safetensors"),
+                )
+            };
+            l.actor.save(dir.join(&af))?;
+            l.critic.save(dir.join(&cf))?;
+            let mask: Vec<String> = self.masks[t]
+                .iter()
+                .map(|&i| env.obs_layout(t).slots[i].name.clone())
+                .collect();
+            teams.insert(
+                name.clone(),
+                serde_json::json!({
+                    "actor": af, "critic": cf,
+                    "actor_net": l.actor.spec, "critic_net": l.critic.spec,
+                    "obs_layout": env.obs_layout(t), "action_layout": env.action_layout(t),
+                    "mask": mask,
+                }),
+            );
+        }
+        let model = serde_json::json!({
+            "format": "swarmlens-model-1",
+            "task": env.task().name(),
+            "world": self.world.file.display().to_string(),
+            "world_hash": self.world.hash,
+            "seed": self.cfg.seed,
+            "code_commit": code_commit(),
+            "train_config": self.cfg,
+            "counters": self.counters,
+            "teams": teams,
+            "final_metrics": final_metrics,
+        });
+        write_atomic(
+            dir.join("model.json"),
+            serde_json::to_string_pretty(&model)
+                .map_err(|e| Error::Invalid(e.to_string()))?
+                .as_bytes(),
+        )
+    }
+}
+
+/// The git commit of the source tree (or "unknown").
+pub fn code_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Run `swarmlens train`: fresh or resumed, with a progress bar, the CSV log `DIR/log.csv`, checkpoints in
+/// `DIR/checkpoint/` and the model in `DIR/model/`.
+pub fn run(config: &Path, out: &Path, resume: bool) -> Result<()> {
+    let mut tr = Trainer::new(config)?;
+    create_dir(out)?;
+    let ck = out.join("checkpoint");
+    let log_path = out.join("log.csv");
+    let names = tr.batch.envs[0].task().metric_names();
+    let mut log = String::new();
+    if resume {
+        if !ck.join("counters.json").exists() {
+            return Err(Error::input(
+                &ck,
+                "checkpoint",
+                "counters.json",
+                "no checkpoint to resume from",
+            ));
+        }
+        tr.load_checkpoint(&ck)?;
+        // keep the log rows up to the checkpoint
+        if let Ok(old) = read_text(&log_path) {
+            for (i, line) in old.lines().enumerate() {
+                if i as u64 <= tr.counters.episode {
+                    log.push_str(line);
+                    log.push('\n');
+                }
+            }
+        }
+    }
+    if log.is_empty() {
+        log.push_str("episode,epsilon,updates,seconds");
+        for t in &tr.world.teams {
+            let _ = write!(log, ",return_{t},critic_loss_{t}");
+        }
+        for m in names {
+            let _ = write!(log, ",{m}");
+        }
+        log.push('\n');
+    }
+    let total = tr.cfg.episodes;
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} episodes {msg}",
+        )
+        .map_err(|e| Error::Invalid(e.to_string()))?,
+    );
+    bar.set_position(tr.counters.episode);
+    let mut last = Vec::new();
+    while tr.counters.episode < total {
+        let start = std::time::Instant::now();
+        let row = tr.episode()?;
+        tr.counters.seconds += start.elapsed().as_secs_f64();
+        let _ = write!(
+            log,
+            "{},{:.4},{},{:.1}",
+            row.episode, row.epsilon, tr.counters.updates, tr.counters.seconds
+        );
+        for (r, c) in row.returns.iter().zip(&row.critic_loss) {
+            let _ = write!(log, ",{r:.5},{c:.6}");
+        }
+        for m in &row.metrics {
+            let _ = write!(log, ",{m:.5}");
+        }
+        log.push('\n');
+        bar.set_message(format!(
+            "returns {:?}",
+            row.returns
+                .iter()
+                .map(|r| (r * 100.0).round() / 100.0)
+                .collect::<Vec<_>>()
+        ));
+        bar.inc(1);
+        last = row.metrics.clone();
+        if tr.counters.episode % tr.cfg.checkpoint_every == 0 || tr.counters.episode == total {
+            write_atomic(&log_path, log.as_bytes())?;
+            tr.save_checkpoint(&ck)?;
+        }
+    }
+    bar.finish();
+    write_atomic(&log_path, log.as_bytes())?;
+    let fm: serde_json::Map<String, serde_json::Value> = names
+        .iter()
+        .zip(&last)
+        .map(|(k, v)| (k.to_string(), (*v).into()))
+        .collect();
+    tr.save_model(&out.join("model"), serde_json::Value::Object(fm))?;
+    Ok(())
+}
