@@ -288,10 +288,9 @@ impl Trainer {
         let mut returns = vec![0.0f64; teams];
         for _ in 0..steps {
             let mut acts = Vec::with_capacity(teams);
-            for t in 0..teams {
-                let rows = obs[t].len() / d.max(1);
-                let a = self.act(t, &obs[t], rows, eps)?;
-                acts.push(a);
+            for (t, o) in obs.iter().enumerate() {
+                let rows = o.len() / d.max(1);
+                acts.push(self.act(t, o, rows, eps)?);
             }
             let per_env: Vec<Vec<Vec<f32>>> = (0..n_envs)
                 .map(|e| {
@@ -327,7 +326,7 @@ impl Trainer {
         let mut critic_loss = vec![f64::NAN; teams];
         let mut b = Batch::default();
         let mut did_update = false;
-        for t in 0..teams {
+        for (t, cl) in critic_loss.iter_mut().enumerate() {
             if self.learners[t].is_none()
                 || self.buffers[t].len() < self.cfg.warmup.max(self.cfg.batch_size)
             {
@@ -341,7 +340,7 @@ impl Trainer {
                     .ok_or_else(|| Error::Invalid("no learner".into()))?;
                 sum += l.update(&b)?.critic_loss;
             }
-            critic_loss[t] = sum / self.cfg.updates_per_episode.max(1) as f64;
+            *cl = sum / self.cfg.updates_per_episode.max(1) as f64;
             did_update = true;
         }
         if did_update {
