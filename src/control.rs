@@ -134,17 +134,30 @@ impl ControllerSpec {
     }
 }
 
-/// A task-independent controller by name (`zero`, `random`), for team `team` with `seed`.
-pub fn builtin(name: &str, team: usize, seed: u64) -> Result<Box<dyn Controller>> {
+/// A controller by name for team `team` with `seed`: the task-independent ones (`zero`, `random`) and the
+/// rule-based baselines (`vicsek`, `reynolds`, `couzin`, see [`crate::baseline`]), whose parameters come from
+/// `baselines` (a `--controller-config` file, [`crate::baseline::BaselineConfig::load`]; defaults when `None`).
+pub fn builtin(
+    name: &str,
+    team: usize,
+    seed: u64,
+    baselines: Option<&crate::baseline::BaselineConfig>,
+) -> Result<Box<dyn Controller>> {
     match name {
         "zero" => Ok(Box::new(Zero)),
         "random" => Ok(Box::new(Random::new(seed, team as u64))),
-        other => Err(Error::input(
-            "--controller",
-            "command line",
-            "controller",
-            format!("unknown controller {other:?} (known: zero, random)"),
-        )),
+        other => {
+            crate::baseline::controller_by_name(other, team, seed, baselines).ok_or_else(|| {
+                Error::input(
+                    "--controller",
+                    "command line",
+                    "controller",
+                    format!(
+                    "unknown controller {other:?} (known: zero, random, vicsek, reynolds, couzin)"
+                ),
+                )
+            })
+        }
     }
 }
 
@@ -153,7 +166,7 @@ pub fn build(spec: &ControllerSpec, env: &Env, seed: u64) -> Result<Vec<Box<dyn 
     spec.names(env)?
         .iter()
         .enumerate()
-        .map(|(t, n)| builtin(n, t, seed))
+        .map(|(t, n)| builtin(n, t, seed, None))
         .collect()
 }
 

@@ -12,13 +12,16 @@
 //! - [`sim`]: the Rapier world: bodies, walls, the torus seam, drives and geometric contacts.
 #![warn(missing_docs)]
 
+pub mod baseline;
 pub mod cli;
 pub mod control;
 pub mod error;
 pub mod io;
+pub mod plot;
 pub mod policy;
 pub mod robot;
 pub mod sim;
+pub mod stats;
 pub mod task;
 pub mod train;
 pub mod world;

@@ -92,7 +92,14 @@ impl CouzinParams {
     pub fn validate(&self, file: &Path) -> Result<()> {
         let t = "couzin";
         check(file, t, "zone_repulsion", self.zone_repulsion, 0.0, true)?;
-        check(file, t, "zone_orientation", self.zone_orientation, 0.0, true)?;
+        check(
+            file,
+            t,
+            "zone_orientation",
+            self.zone_orientation,
+            0.0,
+            true,
+        )?;
         check(file, t, "zone_attraction", self.zone_attraction, 0.0, true)?;
         check_range(file, t, "perception_deg", self.perception_deg, 1e-9, 360.0)?;
         if let Some(w) = self.turn_rate_deg {

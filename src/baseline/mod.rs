@@ -368,15 +368,9 @@ impl Controller for BaselineController {
             d[1] += self.flee.gain * f[1];
             let robot = &sim.agents()[i].robot;
             let a = match robot.drive {
-                Drive::Unicycle => unicycle_action(
-                    robot,
-                    hs[i],
-                    vs[i],
-                    d,
-                    self.drive.speed,
-                    turn_rate,
-                    dt,
-                ),
+                Drive::Unicycle => {
+                    unicycle_action(robot, hs[i], vs[i], d, self.drive.speed, turn_rate, dt)
+                }
                 Drive::Holonomic => holonomic_action(robot, vs[i], d, self.drive.speed, dt),
             };
             out[2 * k] = a[0] as f32;

@@ -77,7 +77,9 @@ impl Neighbours {
         };
         let n = frame.pos.len();
         let h = size / 2.0;
-        let cell = |x: f64| (((x + h) / size * cells as f64).floor() as isize).rem_euclid(cells as isize) as usize;
+        let cell = |x: f64| {
+            (((x + h) / size * cells as f64).floor() as isize).rem_euclid(cells as isize) as usize
+        };
         // counting sort of the agents into cells
         self.cell_of.clear();
         self.cell_start.clear();

@@ -67,11 +67,39 @@ impl ReynoldsParams {
     /// Check every value; errors name `file`, `[reynolds]` and the key.
     pub fn validate(&self, file: &Path) -> Result<()> {
         let t = "reynolds";
-        check(file, t, "separation_radius", self.separation_radius, 0.0, true)?;
-        check(file, t, "alignment_radius", self.alignment_radius, 0.0, true)?;
+        check(
+            file,
+            t,
+            "separation_radius",
+            self.separation_radius,
+            0.0,
+            true,
+        )?;
+        check(
+            file,
+            t,
+            "alignment_radius",
+            self.alignment_radius,
+            0.0,
+            true,
+        )?;
         check(file, t, "cohesion_radius", self.cohesion_radius, 0.0, true)?;
-        check(file, t, "separation_weight", self.separation_weight, 0.0, true)?;
-        check(file, t, "alignment_weight", self.alignment_weight, 0.0, true)?;
+        check(
+            file,
+            t,
+            "separation_weight",
+            self.separation_weight,
+            0.0,
+            true,
+        )?;
+        check(
+            file,
+            t,
+            "alignment_weight",
+            self.alignment_weight,
+            0.0,
+            true,
+        )?;
         check(file, t, "cohesion_weight", self.cohesion_weight, 0.0, true)?;
         check_range(file, t, "fov_deg", self.fov_deg, 1e-9, 360.0)?;
         check(file, t, "noise", self.noise, 0.0, true)?;

@@ -3,6 +3,7 @@
 //! Every command returns a [`Result`]; `main` prints an error as one line on stderr and exits with code 2.
 
 pub mod bench;
+pub mod eval;
 pub mod sim;
 
 use crate::error::{Error, Result};
@@ -51,7 +52,12 @@ pub enum Command {
         /// Continue from `OUT/checkpoint`.
         #[arg(long)]
         resume: bool,
+        /// Do not train: write the latest checkpoint of `OUT` as a model directory here.
+        #[arg(long)]
+        export: Option<PathBuf>,
     },
+    /// Evaluate a model (or controllers) over episodes: metrics with 95% intervals.
+    Eval(eval::EvalArgs),
     /// Measure throughput on world files (one JSON line per measurement).
     Bench(bench::BenchArgs),
 }
@@ -90,10 +96,49 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Sim(a) => sim::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Eval(a) => eval::run(&a),
         Command::Train {
             config,
             out,
             resume,
+            export: None,
         } => crate::train::run(&config, &out, resume),
+        Command::Train {
+            config,
+            out,
+            export: Some(dir),
+            ..
+        } => crate::train::export(&config, &out, &dir),
     }
+}
+
+/// One controller per team of `env` from a `--controller` value: `policy` takes the team's network from
+/// `model` (its layouts checked against the world), everything else is a built-in controller.
+pub fn controllers(
+    spec: &crate::control::ControllerSpec,
+    env: &Env,
+    seed: u64,
+    model: Option<&crate::policy::model::Model>,
+) -> Result<Vec<Box<dyn crate::control::Controller>>> {
+    spec.names(env)?
+        .iter()
+        .enumerate()
+        .map(|(t, n)| -> Result<Box<dyn crate::control::Controller>> {
+            if n == "policy" {
+                let m = model.ok_or_else(|| {
+                    Error::input(
+                        "--model",
+                        "command line",
+                        "model",
+                        "the policy controller needs --model DIR",
+                    )
+                })?;
+                Ok(Box::new(crate::policy::model::PolicyController::new(
+                    m.for_team(env, t)?,
+                )))
+            } else {
+                crate::control::builtin(n, t, seed, None)
+            }
+        })
+        .collect()
 }

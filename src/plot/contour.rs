@@ -48,7 +48,9 @@ pub fn contour_lines(
         )));
     }
     if !level.is_finite() {
-        return Err(Error::Invalid(format!("contour: level {level} is not finite")));
+        return Err(Error::Invalid(format!(
+            "contour: level {level} is not finite"
+        )));
     }
     if nx < 2 || ny < 2 {
         return Ok(Vec::new());
@@ -83,8 +85,12 @@ pub fn contour_lines(
                 .iter()
                 .enumerate()
                 .fold(0u8, |acc, (k, &c)| acc | (u8::from(c >= level) << k));
-            let (bottom, right, top, left) =
-                (Edge::H(i, j), Edge::V(i + 1, j), Edge::H(i, j + 1), Edge::V(i, j));
+            let (bottom, right, top, left) = (
+                Edge::H(i, j),
+                Edge::V(i + 1, j),
+                Edge::H(i, j + 1),
+                Edge::V(i, j),
+            );
             let centre_inside = corners.iter().sum::<f64>() / 4.0 >= level;
             match case {
                 1 | 14 => segments.push([left, bottom]),
@@ -167,7 +173,10 @@ mod tests {
         let d = 2.0 / n as f64;
         let values = (0..n * n)
             .map(|k| {
-                let (x, y) = (-1.0 + ((k % n) as f64 + 0.5) * d, -1.0 + ((k / n) as f64 + 0.5) * d);
+                let (x, y) = (
+                    -1.0 + ((k % n) as f64 + 0.5) * d,
+                    -1.0 + ((k / n) as f64 + 0.5) * d,
+                );
                 x.hypot(y)
             })
             .collect();
@@ -210,7 +219,10 @@ mod tests {
         values[10 * n + 5] = f64::NAN;
         let lines = contour_lines(&values, n, n, &extent, 0.5).unwrap();
         assert!(!lines.is_empty());
-        assert!(lines.iter().flat_map(|l| &l.points).all(|p| p.iter().all(|v| v.is_finite())));
+        assert!(lines
+            .iter()
+            .flat_map(|l| &l.points)
+            .all(|p| p.iter().all(|v| v.is_finite())));
         assert!(contour_lines(&values, n, n + 1, &extent, 0.5).is_err());
         assert!(contour_lines(&values, n, n, &extent, f64::NAN).is_err());
         assert!(contour_lines(&[], 0, 0, &extent, 0.5).unwrap().is_empty());

@@ -142,8 +142,7 @@ pub fn heatmap(path: impl AsRef<Path>, map: &HeatMap) -> Result<()> {
         };
         let (w, _) = body.dim_in_pixel();
         let (main, bar) = body.split_horizontally(w.saturating_sub(COLORBAR_AREA));
-        let mut chart =
-            overlay::arena_chart(&main, &map.extent, &map.x_label, &map.y_label, path)?;
+        let mut chart = overlay::arena_chart(&main, &map.extent, &map.x_label, &map.y_label, path)?;
 
         let e = &map.extent;
         let (dx, dy) = (e.width() / map.nx as f64, e.height() / map.ny as f64);
@@ -153,10 +152,7 @@ pub fn heatmap(path: impl AsRef<Path>, map: &HeatMap) -> Result<()> {
                 let (ix, iy) = ((k % map.nx) as f64, (k / map.nx) as f64);
                 let x0 = e.xmin + ix * dx;
                 let y0 = e.ymin + iy * dy;
-                Rectangle::new(
-                    [(x0, y0), (x0 + dx, y0 + dy)],
-                    viridis(v, range).filled(),
-                )
+                Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], viridis(v, range).filled())
             }))
             .map_err(draw_err(path))?;
 
@@ -222,7 +218,9 @@ fn colour_bar(
         .iter()
         .filter(|l| l.is_finite() && (lo..=hi).contains(*l));
     chart
-        .draw_series(levels.map(|&l| PathElement::new(vec![(0.0, l), (1.0, l)], BLACK.stroke_width(2))))
+        .draw_series(
+            levels.map(|&l| PathElement::new(vec![(0.0, l), (1.0, l)], BLACK.stroke_width(2))),
+        )
         .map_err(draw_err(path))?;
     chart
         .draw_series(std::iter::once(Rectangle::new(

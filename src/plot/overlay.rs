@@ -310,11 +310,7 @@ pub(crate) fn draw_markers(
                     )
                 };
                 let back = 140f64.to_radians();
-                let pts = vec![
-                    vertex(h, 1.4 * r),
-                    vertex(h + back, r),
-                    vertex(h - back, r),
-                ];
+                let pts = vec![vertex(h, 1.4 * r), vertex(h + back, r), vertex(h - back, r)];
                 let mut rim = pts.clone();
                 rim.push(pts[0]);
                 canvas

@@ -6,6 +6,8 @@
 //! (`U(-1/sqrt(fan_in), 1/sqrt(fan_in))` for weights and biases), drawn from a seeded stream so that a
 //! training run is reproducible bit for bit.
 
+pub mod model;
+
 use crate::error::{Error, Result};
 use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;

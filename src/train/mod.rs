@@ -675,3 +675,13 @@ pub fn run(config: &Path, out: &Path, resume: bool) -> Result<()> {
     tr.save_model(&out.join("model"), serde_json::Value::Object(fm))?;
     Ok(())
 }
+
+/// Write the latest checkpoint of the run in `out` as a model directory `dir` (no training).
+pub fn export(config: &Path, out: &Path, dir: &Path) -> Result<()> {
+    let mut tr = Trainer::new(config)?;
+    tr.load_checkpoint(&out.join("checkpoint"))?;
+    tr.save_model(
+        dir,
+        serde_json::json!({"exported_from_checkpoint_at_episode": tr.counters.episode}),
+    )
+}

@@ -1,0 +1,62 @@
+//! Controller cost per agent-step, next to the physics.
+//!
+//! Every team of the world is driven by the controller measured (for the pursuit worlds: 50 prey and 3
+//! predators), one environment on one thread; only the controllers' `act` calls are timed, and `env.step`
+//! separately, so the two can be compared directly. Episodes restart when done.
+
+use super::{Baseline, BaselineConfig};
+use crate::control::{act_all, Controller, Random, Zero};
+use crate::error::Result;
+use crate::task::Env;
+use crate::world::World;
+use std::time::{Duration, Instant};
+
+/// Nanoseconds per agent-step of each controller (`zero`, `random`, `vicsek`, `reynolds`, `couzin`, default
+/// parameters) on `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no
+/// observations) as the last entry.
+pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
+    let names = ["zero", "random", "vicsek", "reynolds", "couzin"];
+    let cfg = BaselineConfig::default();
+    let seed = world.spec.seed;
+    let agents = world.agent_count().max(1) as f64;
+    let mut out = Vec::new();
+    let mut step_time = Duration::ZERO;
+    let mut step_count = 0u64;
+    for name in names {
+        let mut env = Env::new(world, seed)?;
+        let teams = env.team_names().len();
+        let mut ctls: Vec<Box<dyn Controller>> = (0..teams)
+            .map(|t| -> Box<dyn Controller> {
+                match Baseline::from_name(name) {
+                    Some(b) => Box::new(cfg.controller(b, t, seed)),
+                    None if name == "zero" => Box::new(Zero),
+                    None => Box::new(Random::new(seed, t as u64)),
+                }
+            })
+            .collect();
+        let mut actions: Vec<Vec<f32>> = vec![Vec::new(); teams];
+        let mut act_time = Duration::ZERO;
+        for _ in 0..steps {
+            let t0 = Instant::now();
+            act_all(&mut ctls, &mut env, &mut actions)?;
+            act_time += t0.elapsed();
+            let refs: Vec<&[f32]> = actions.iter().map(|v| v.as_slice()).collect();
+            let t1 = Instant::now();
+            let info = env.step(&refs)?;
+            step_time += t1.elapsed();
+            step_count += 1;
+            if info.done {
+                env.reset(seed + env.sim().step_count())?;
+            }
+        }
+        out.push((
+            name.to_string(),
+            act_time.as_secs_f64() * 1e9 / (agents * steps.max(1) as f64),
+        ));
+    }
+    out.push((
+        "env.step".to_string(),
+        step_time.as_secs_f64() * 1e9 / (agents * step_count.max(1) as f64),
+    ));
+    Ok(out)
+}

@@ -1,0 +1,175 @@
+//! Horizontal bar charts with labels and optional error bars: the SHAP top-10 feature plots (mean |SHAP|
+//! per observation slot) and ablation summaries. Bars are drawn in the order given, the first at the top.
+//!
+//! Positive bars are blue, negative ones red, from a zero line. A non-finite value leaves its row empty (the
+//! label stays); a non-finite error draws no error bar.
+
+use super::{draw_err, finite_range, render_png};
+use crate::error::{Error, Result};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
+
+/// A horizontal bar chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarChart {
+    /// Title above the chart (empty: none).
+    pub title: String,
+    /// Description of the value axis, e.g. `mean |SHAP value|`.
+    pub x_label: String,
+    /// One label per bar (e.g. observation slot names such as `pred0.dx`).
+    pub labels: Vec<String>,
+    /// Bar lengths, as many as `labels`.
+    pub values: Vec<f64>,
+    /// Optional half-widths of error bars (e.g. a 95% interval), as many as `labels`.
+    pub errors: Option<Vec<f64>>,
+    /// Figure size in pixels (width, height).
+    pub size: (u32, u32),
+}
+
+/// The most bars one chart takes.
+pub const MAX_BARS: usize = 1000;
+
+/// Positive bars.
+const POSITIVE: RGBColor = RGBColor(31, 119, 180);
+/// Negative bars.
+const NEGATIVE: RGBColor = RGBColor(214, 39, 40);
+
+impl BarChart {
+    /// A chart of `values` labelled `labels`, without error bars, 800 px wide and tall enough for the bars.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        labels: Vec<String>,
+        values: Vec<f64>,
+    ) -> Self {
+        let rows = u32::try_from(labels.len()).unwrap_or(u32::MAX);
+        BarChart {
+            title: title.into(),
+            x_label: x_label.into(),
+            labels,
+            values,
+            errors: None,
+            size: (
+                800,
+                rows.saturating_mul(36).saturating_add(130).clamp(240, 4000),
+            ),
+        }
+    }
+}
+
+/// Draw `chart` and write it to `path` as a PNG (atomically).
+///
+/// Errors on no bars or no finite value, more than [`MAX_BARS`] bars, `values` or `errors` lengths that
+/// differ from `labels`, or a figure size outside the limits.
+pub fn bar_chart(path: impl AsRef<Path>, chart: &BarChart) -> Result<()> {
+    let path = path.as_ref();
+    let invalid = |m: String| Error::Invalid(format!("{}: bar chart: {m}", path.display()));
+    let n = chart.labels.len();
+    if n == 0 {
+        return Err(invalid("no bars".into()));
+    }
+    if n > MAX_BARS {
+        return Err(invalid(format!("{n} bars, at most {MAX_BARS}")));
+    }
+    if chart.values.len() != n {
+        return Err(invalid(format!(
+            "{} values for {n} labels",
+            chart.values.len()
+        )));
+    }
+    let errors: Vec<f64> = match &chart.errors {
+        Some(e) if e.len() != n => {
+            return Err(invalid(format!("{} errors for {n} labels", e.len())));
+        }
+        Some(e) => e.iter().map(|e| e.abs()).collect(),
+        None => vec![f64::NAN; n],
+    };
+    let ends = chart.values.iter().zip(&errors).flat_map(|(&v, &e)| {
+        let e = if e.is_finite() { e } else { 0.0 };
+        [v - e, v + e]
+    });
+    if !chart.values.iter().any(|v| v.is_finite()) {
+        return Err(invalid("no finite value".into()));
+    }
+    let (lo, hi) = finite_range(ends.chain([0.0])).unwrap_or((0.0, 0.0));
+    let pad = 0.05 * if hi > lo { hi - lo } else { 1.0 };
+    let x = (if lo < 0.0 { lo - pad } else { 0.0 })..(if hi > 0.0 { hi + pad } else { pad });
+
+    render_png(path, chart.size, |root| {
+        root.fill(&WHITE).map_err(draw_err(path))?;
+        let label_style = TextStyle::from(("sans-serif", 14).into_font()).color(&BLACK);
+        let mut widest = 0;
+        for label in &chart.labels {
+            let (w, _) = root
+                .estimate_text_size(label, &label_style)
+                .map_err(draw_err(path))?;
+            widest = widest.max(w);
+        }
+        let label_area = (widest + 16).min(chart.size.0 / 2);
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .margin(16)
+            .margin_right(28)
+            .x_label_area_size(48)
+            .y_label_area_size(label_area);
+        if !chart.title.is_empty() {
+            builder.caption(&chart.title, ("sans-serif", 20));
+        }
+        let mut plot = builder
+            .build_cartesian_2d(x.clone(), 0.0..n as f64)
+            .map_err(draw_err(path))?;
+        plot.configure_mesh()
+            .disable_y_mesh()
+            .disable_y_axis()
+            .x_desc(&chart.x_label)
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 15))
+            .light_line_style(RGBColor(240, 240, 240))
+            .bold_line_style(RGBColor(220, 220, 220))
+            .draw()
+            .map_err(draw_err(path))?;
+
+        let row = |k: usize| (n - 1 - k) as f64;
+        let bars = chart
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite());
+        plot.draw_series(bars.map(|(k, &v)| {
+            let colour = if v < 0.0 { NEGATIVE } else { POSITIVE };
+            Rectangle::new([(0.0, row(k) + 0.15), (v, row(k) + 0.85)], colour.filled())
+        }))
+        .map_err(draw_err(path))?;
+        let whiskers = chart
+            .values
+            .iter()
+            .zip(&errors)
+            .enumerate()
+            .filter(|(_, (v, e))| v.is_finite() && e.is_finite());
+        plot.draw_series(whiskers.flat_map(|(k, (&v, &e))| {
+            let (y, (lo, hi)) = (row(k), (v - e, v + e));
+            [
+                vec![(lo, y + 0.5), (hi, y + 0.5)],
+                vec![(lo, y + 0.3), (lo, y + 0.7)],
+                vec![(hi, y + 0.3), (hi, y + 0.7)],
+            ]
+            .map(|line| PathElement::new(line, BLACK.stroke_width(1)))
+        }))
+        .map_err(draw_err(path))?;
+        plot.draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (0.0, n as f64)],
+            BLACK.stroke_width(1),
+        )))
+        .map_err(draw_err(path))?;
+
+        let area = plot.plotting_area();
+        let anchor = label_style.pos(Pos::new(HPos::Right, VPos::Center));
+        for (k, label) in chart.labels.iter().enumerate() {
+            let (px, py) = area.map_coordinate(&(x.start, row(k) + 0.5));
+            root.draw(&Text::new(label.as_str(), (px - 8, py), &anchor))
+                .map_err(draw_err(path))?;
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,330 @@
+//! Line plots: learning curves and time series (Fig. 2e-f style), several named series, each with an
+//! optional lower/upper band (e.g. a 95% confidence interval) drawn as a translucent area.
+//!
+//! A non-finite point (or, on a log axis, a non-positive one) breaks its line and band into separate runs;
+//! an isolated finite point is drawn as a dot.
+
+use super::{draw_err, finite_range, render_png, Canvas};
+use crate::error::{Error, Result};
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+use std::ops::Range;
+use std::path::Path;
+
+/// A line plot figure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinePlot {
+    /// Title above the plot (empty: none).
+    pub title: String,
+    /// x axis description, e.g. `step (t = 0.1 s)`.
+    pub x_label: String,
+    /// y axis description.
+    pub y_label: String,
+    /// The series, drawn in order (later ones on top).
+    pub series: Vec<Series>,
+    /// Logarithmic y axis (non-positive values are skipped).
+    pub log_y: bool,
+    /// Where the legend goes.
+    pub legend: Legend,
+    /// Figure size in pixels (width, height).
+    pub size: (u32, u32),
+}
+
+/// One named series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend entry (empty: not listed).
+    pub name: String,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates, as many as `x`.
+    pub y: Vec<f64>,
+    /// Optional band around the line, as many points as `x`.
+    pub band: Option<Band>,
+    /// Line colour as RGB; `None`: the next colour of the tab10 palette.
+    pub color: Option<[u8; 3]>,
+}
+
+/// A band `lower[i]..upper[i]` at `x[i]`, e.g. a 95% confidence interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Lower edge.
+    pub lower: Vec<f64>,
+    /// Upper edge.
+    pub upper: Vec<f64>,
+}
+
+/// Legend placement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Top left inside the plot.
+    UpperLeft,
+    /// Top right inside the plot.
+    #[default]
+    UpperRight,
+    /// Bottom left inside the plot.
+    LowerLeft,
+    /// Bottom right inside the plot.
+    LowerRight,
+    /// No legend.
+    Hidden,
+}
+
+/// Default line plot size.
+pub const DEFAULT_SIZE: (u32, u32) = (800, 500);
+
+/// matplotlib's tab10 palette, used in order for series without a colour.
+pub const TAB10: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
+
+impl LinePlot {
+    /// An empty plot with a title and axis descriptions, linear axes, legend upper right, [`DEFAULT_SIZE`].
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
+        LinePlot {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            log_y: false,
+            legend: Legend::default(),
+            size: DEFAULT_SIZE,
+        }
+    }
+}
+
+impl Series {
+    /// A series without a band, in the palette's next colour.
+    pub fn new(name: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Series {
+            name: name.into(),
+            x,
+            y,
+            band: None,
+            color: None,
+        }
+    }
+
+    /// The same series with the band `lower..upper`.
+    pub fn with_band(mut self, lower: Vec<f64>, upper: Vec<f64>) -> Self {
+        self.band = Some(Band { lower, upper });
+        self
+    }
+}
+
+/// What is drawn of one series: runs of line points and runs of band polygons.
+struct Prepared {
+    name: String,
+    color: RGBColor,
+    runs: Vec<Vec<(f64, f64)>>,
+    bands: Vec<Vec<(f64, f64)>>,
+}
+
+/// Split the indices `0..n` where `ok` fails into maximal runs.
+fn runs(n: usize, ok: impl Fn(usize) -> bool) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for i in 0..=n {
+        match (start, i < n && ok(i)) {
+            (None, true) => start = Some(i),
+            (Some(s), false) => {
+                out.push(s..i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Check lengths and cut every series into drawable runs.
+fn prepare(plot: &LinePlot, path: &Path) -> Result<Vec<Prepared>> {
+    let usable = |v: f64| v.is_finite() && (!plot.log_y || v > 0.0);
+    plot.series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let n = s.x.len();
+            let bad = |what: &str, len: usize| {
+                Error::Invalid(format!(
+                    "{}: series {:?}: {len} {what} for {n} x values",
+                    path.display(),
+                    s.name
+                ))
+            };
+            if s.y.len() != n {
+                return Err(bad("y values", s.y.len()));
+            }
+            let mut bands = Vec::new();
+            if let Some(b) = &s.band {
+                if b.lower.len() != n {
+                    return Err(bad("band lower values", b.lower.len()));
+                }
+                if b.upper.len() != n {
+                    return Err(bad("band upper values", b.upper.len()));
+                }
+                let ok = |i: usize| s.x[i].is_finite() && usable(b.lower[i]) && usable(b.upper[i]);
+                for r in runs(n, ok) {
+                    let upper = r.clone().map(|i| (s.x[i], b.upper[i]));
+                    let lower = r.rev().map(|i| (s.x[i], b.lower[i]));
+                    bands.push(upper.chain(lower).collect());
+                }
+            }
+            let ok = |i: usize| s.x[i].is_finite() && usable(s.y[i]);
+            let runs = runs(n, ok)
+                .into_iter()
+                .map(|r| r.map(|i| (s.x[i], s.y[i])).collect())
+                .collect();
+            let [r, g, b] = s.color.unwrap_or(TAB10[k % TAB10.len()]);
+            Ok(Prepared {
+                name: s.name.clone(),
+                color: RGBColor(r, g, b),
+                runs,
+                bands,
+            })
+        })
+        .collect()
+}
+
+/// A range around `(lo, hi)`, widened when it is a single value.
+fn widen((lo, hi): (f64, f64), pad_fraction: f64) -> Range<f64> {
+    let span = hi - lo;
+    if span > f64::EPSILON * hi.abs().max(lo.abs()) {
+        (lo - pad_fraction * span)..(hi + pad_fraction * span)
+    } else {
+        let pad = if lo != 0.0 { 0.1 * lo.abs() } else { 1.0 };
+        (lo - pad)..(hi + pad)
+    }
+}
+
+/// Draw `plot` and write it to `path` as a PNG (atomically).
+///
+/// Errors when no series has a finite point (empty data), when a series' `y` or band lengths differ from
+/// its `x`, or on a figure size outside the limits.
+pub fn line_plot(path: impl AsRef<Path>, plot: &LinePlot) -> Result<()> {
+    let path = path.as_ref();
+    let prepared = prepare(plot, path)?;
+    let points = || {
+        prepared
+            .iter()
+            .flat_map(|p| p.runs.iter().chain(&p.bands))
+            .flatten()
+    };
+    let (Some(xr), Some(yr)) = (
+        finite_range(points().map(|p| p.0)),
+        finite_range(points().map(|p| p.1)),
+    ) else {
+        return Err(Error::Invalid(format!(
+            "{}: line plot {:?} has no finite point to draw",
+            path.display(),
+            plot.title
+        )));
+    };
+    let x = widen(xr, 0.0);
+    render_png(path, plot.size, |root| {
+        if plot.log_y {
+            let (lo, hi) = yr;
+            let (lo, hi) = if hi / lo > 1.0 + 1e-9 {
+                let pad = (hi / lo).powf(0.05);
+                (lo / pad, hi * pad)
+            } else {
+                (lo / 2.0, hi * 2.0)
+            };
+            draw(root, plot, &prepared, x, (lo..hi).log_scale(), path)
+        } else {
+            draw(root, plot, &prepared, x, widen(yr, 0.05), path)
+        }
+    })
+}
+
+/// Draw the prepared series on `root` with y axis `y` (linear or logarithmic).
+fn draw<Y>(
+    root: &Canvas,
+    plot: &LinePlot,
+    prepared: &[Prepared],
+    x: Range<f64>,
+    y: Y,
+    path: &Path,
+) -> Result<()>
+where
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    root.fill(&WHITE).map_err(draw_err(path))?;
+    let mut builder = ChartBuilder::on(root);
+    builder
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(72);
+    if !plot.title.is_empty() {
+        builder.caption(&plot.title, ("sans-serif", 20));
+    }
+    let mut chart = builder.build_cartesian_2d(x, y).map_err(draw_err(path))?;
+    chart
+        .configure_mesh()
+        .x_desc(&plot.x_label)
+        .y_desc(&plot.y_label)
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()
+        .map_err(draw_err(path))?;
+
+    for p in prepared {
+        let fill = p.color.mix(0.2).filled();
+        chart
+            .draw_series(p.bands.iter().map(|b| Polygon::new(b.clone(), fill)))
+            .map_err(draw_err(path))?;
+    }
+    let mut labelled = false;
+    for p in prepared {
+        let line = p.color.stroke_width(2);
+        let lines = p.runs.iter().filter(|r| r.len() > 1);
+        let anno = chart
+            .draw_series(lines.map(|r| PathElement::new(r.clone(), line)))
+            .map_err(draw_err(path))?;
+        if !p.name.is_empty() {
+            let colour = p.color;
+            anno.label(&p.name).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+            labelled = true;
+        }
+        let dots = p.runs.iter().filter(|r| r.len() == 1);
+        chart
+            .draw_series(dots.map(|r| Circle::new(r[0], 3, p.color.filled())))
+            .map_err(draw_err(path))?;
+    }
+    let position = match plot.legend {
+        Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+        Legend::UpperRight => SeriesLabelPosition::UpperRight,
+        Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+        Legend::LowerRight => SeriesLabelPosition::LowerRight,
+        Legend::Hidden => return Ok(()),
+    };
+    if labelled {
+        chart
+            .configure_series_labels()
+            .position(position)
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .draw()
+            .map_err(draw_err(path))?;
+    }
+    Ok(())
+}

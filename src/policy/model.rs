@@ -1,0 +1,223 @@
+//! Model directories: `actor*.safetensors`, `critic*.safetensors` and `model.json` (task, layouts, network
+//! shapes, training config, seed, code commit, final metrics, feature masks), and the policy controller
+//! that acts with them.
+
+use super::{Mlp, MlpSpec};
+use crate::control::Controller;
+use crate::error::{Error, Result};
+use crate::task::layout::{ActionLayout, ObsLayout};
+use crate::task::Env;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// One team's trained networks.
+#[derive(Debug, Clone)]
+pub struct TeamPolicy {
+    /// The team.
+    pub team: String,
+    /// The actor.
+    pub actor: Mlp,
+    /// The local critic `Q(o, a)`.
+    pub critic: Mlp,
+    /// The observation layout it was trained with.
+    pub obs_layout: ObsLayout,
+    /// Its action channels.
+    pub action_layout: ActionLayout,
+    /// Slot names zeroed in training and evaluation.
+    pub mask: Vec<String>,
+    mask_idx: Vec<usize>,
+}
+
+#[derive(Deserialize)]
+struct TeamJson {
+    actor: String,
+    critic: String,
+    actor_net: MlpSpec,
+    critic_net: MlpSpec,
+    obs_layout: ObsLayout,
+    action_layout: ActionLayout,
+    #[serde(default)]
+    mask: Vec<String>,
+}
+
+#[derive(Deserialize)]
+struct ModelJson {
+    task: String,
+    teams: std::collections::BTreeMap<String, TeamJson>,
+}
+
+/// A loaded model directory.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// Where it was loaded from.
+    pub dir: PathBuf,
+    /// The task it was trained on.
+    pub task: String,
+    /// Its teams.
+    pub teams: Vec<Arc<TeamPolicy>>,
+    /// The whole `model.json`.
+    pub card: serde_json::Value,
+}
+
+impl Model {
+    /// Load `dir/model.json` and the networks it names, checking every shape.
+    pub fn load(dir: impl AsRef<Path>) -> Result<Model> {
+        let dir = dir.as_ref();
+        let path = dir.join("model.json");
+        let text = crate::io::read_text(&path)?;
+        let card: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| Error::input(&path, "json", "model", e.to_string()))?;
+        let mj: ModelJson = serde_json::from_value(card.clone())
+            .map_err(|e| Error::input(&path, "json", "model", e.to_string()))?;
+        let mut teams = Vec::new();
+        for (name, t) in mj.teams {
+            let actor = Mlp::load(dir.join(&t.actor), t.actor_net.clone())?;
+            let critic = Mlp::load(dir.join(&t.critic), t.critic_net.clone())?;
+            if actor.spec.input != t.obs_layout.len() {
+                return Err(Error::input(
+                    &path,
+                    format!("team {name}"),
+                    "actor_net.input",
+                    format!(
+                        "{} inputs for a layout of {} slots",
+                        actor.spec.input,
+                        t.obs_layout.len()
+                    ),
+                ));
+            }
+            if actor.spec.output != t.action_layout.len()
+                || critic.spec.input != t.obs_layout.len() + t.action_layout.len()
+            {
+                return Err(Error::input(
+                    &path,
+                    format!("team {name}"),
+                    "critic_net.input",
+                    "network shapes do not match the layouts",
+                ));
+            }
+            let mut mask_idx = Vec::new();
+            for m in &t.mask {
+                mask_idx.push(t.obs_layout.index(m).ok_or_else(|| {
+                    Error::input(
+                        &path,
+                        format!("team {name}"),
+                        "mask",
+                        format!("{m:?} is not a slot of the layout"),
+                    )
+                })?);
+            }
+            teams.push(Arc::new(TeamPolicy {
+                team: name,
+                actor,
+                critic,
+                obs_layout: t.obs_layout,
+                action_layout: t.action_layout,
+                mask: t.mask,
+                mask_idx,
+            }));
+        }
+        Ok(Model {
+            dir: dir.to_path_buf(),
+            task: mj.task,
+            teams,
+            card,
+        })
+    }
+
+    /// The policy of team `name`.
+    pub fn team(&self, name: &str) -> Option<&Arc<TeamPolicy>> {
+        self.teams.iter().find(|t| t.team == name)
+    }
+
+    /// The policy for team `t` of `env`, after checking its layouts against the world's (slot names and
+    /// encodings; population sizes may differ).
+    pub fn for_team(&self, env: &Env, t: usize) -> Result<Arc<TeamPolicy>> {
+        let name = &env.team_names()[t];
+        let p = self.team(name).ok_or_else(|| {
+            Error::input(
+                self.dir.join("model.json"),
+                "teams",
+                name,
+                format!(
+                    "the model has no policy for team {name:?} (it has {})",
+                    self.teams
+                        .iter()
+                        .map(|t| t.team.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })?;
+        let what = self.dir.join("model.json").display().to_string();
+        env.obs_layout(t).check_compatible(&p.obs_layout, &what)?;
+        if env.action_layout(t) != &p.action_layout {
+            return Err(Error::input(
+                &what,
+                format!("team {name}"),
+                "action_layout",
+                "the world's robots have other action channels",
+            ));
+        }
+        Ok(p.clone())
+    }
+}
+
+impl TeamPolicy {
+    /// Zero the masked slots of rows of observations.
+    pub fn apply_mask(&self, obs: &mut [f32]) {
+        if self.mask_idx.is_empty() {
+            return;
+        }
+        for row in obs.chunks_mut(self.obs_layout.len().max(1)) {
+            for &i in &self.mask_idx {
+                row[i] = 0.0;
+            }
+        }
+    }
+    /// Actions for `rows` observations (masked first).
+    pub fn act(&self, obs: &[f32], rows: usize) -> Result<Vec<f32>> {
+        let mut o = obs.to_vec();
+        self.apply_mask(&mut o);
+        self.actor.forward_rows(&o, rows)
+    }
+    /// `Q(o, pi(o))` for `rows` observations (masked first).
+    pub fn value(&self, obs: &[f32], rows: usize) -> Result<Vec<f32>> {
+        let mut o = obs.to_vec();
+        self.apply_mask(&mut o);
+        let a = self.actor.forward_rows(&o, rows)?;
+        let (d, k) = (self.actor.spec.input, self.actor.spec.output);
+        let mut oa = Vec::with_capacity(rows * (d + k));
+        for r in 0..rows {
+            oa.extend_from_slice(&o[r * d..(r + 1) * d]);
+            oa.extend_from_slice(&a[r * k..(r + 1) * k]);
+        }
+        self.critic.forward_rows(&oa, rows)
+    }
+}
+
+/// Acts with a trained actor on the team's observations (the environment's one observation function).
+pub struct PolicyController {
+    policy: Arc<TeamPolicy>,
+    obs: Vec<f32>,
+}
+
+impl PolicyController {
+    /// A controller for a checked team policy.
+    pub fn new(policy: Arc<TeamPolicy>) -> Self {
+        PolicyController {
+            policy,
+            obs: Vec::new(),
+        }
+    }
+}
+
+impl Controller for PolicyController {
+    fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
+        env.observe(team, &mut self.obs);
+        let rows = env.members(team).len();
+        let a = self.policy.act(&self.obs, rows)?;
+        out.copy_from_slice(&a);
+        Ok(())
+    }
+}

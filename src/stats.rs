@@ -1,0 +1,51 @@
+//! Small statistics: means with 95% Student-t intervals (over episodes or seeds, never over agents or steps).
+
+/// The 0.975 quantile of Student's t with `df` degrees of freedom (exact table to 30, then the normal
+/// approximation with the first Cornish-Fisher correction).
+pub fn t975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::INFINITY,
+        1..=30 => T[df - 1],
+        _ => {
+            let z = 1.959964;
+            z + (z * z * z + z) / (4.0 * df as f64)
+        }
+    }
+}
+
+/// Mean and 95% t-interval of finite `values` (`(mean, lo, hi)`; NaN for no values, an infinite-width
+/// interval for one).
+pub fn mean_ci(values: &[f64]) -> (f64, f64, f64) {
+    let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return (mean, f64::NEG_INFINITY, f64::INFINITY);
+    }
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let h = t975(n - 1) * (var / n as f64).sqrt();
+    (mean, mean - h, mean + h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn t_interval_matches_scipy() {
+        // scipy.stats.t.interval(0.95, df=4, loc=3, scale=stats.sem([1,2,3,4,5])) = (1.0367, 4.9633)
+        let (m, lo, hi) = mean_ci(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert!(
+            (m - 3.0).abs() < 1e-12 && (lo - 1.0367).abs() < 1e-3 && (hi - 4.9633).abs() < 1e-3
+        );
+        // scipy.stats.t.ppf(0.975, 60) = 2.0003
+        assert!((t975(60) - 2.0003).abs() < 2e-3);
+    }
+}
