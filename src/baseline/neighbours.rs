@@ -20,6 +20,39 @@ pub struct Nb {
     pub dist: f64,
 }
 
+/// The period of the arena's metric (`None`: plain differences).
+#[inline]
+fn period(arena: Arena) -> Option<f64> {
+    match arena {
+        Arena::Torus { size } => Some(size),
+        Arena::Walled { .. } => None,
+    }
+}
+
+/// `q - p`, the minimum image on a torus of side `period`: the same as [`Arena::delta`] for points within
+/// the arena (or up to half a period outside it), without the rounding calls that dominate the grid build.
+#[inline]
+fn delta(period: Option<f64>, p: [f64; 2], q: [f64; 2]) -> [f64; 2] {
+    let mut d = [q[0] - p[0], q[1] - p[1]];
+    if let Some(l) = period {
+        let h = 0.5 * l;
+        for c in &mut d {
+            if *c >= h {
+                *c -= l;
+                if *c >= h {
+                    *c -= l * (*c / l).round();
+                }
+            } else if *c < -h {
+                *c += l;
+                if *c < -h {
+                    *c -= l * (*c / l).round();
+                }
+            }
+        }
+    }
+    d
+}
+
 /// Neighbour lists of every agent of a frame (compressed rows), rebuilt by [`Neighbours::build`].
 #[derive(Debug, Default, Clone)]
 pub struct Neighbours {
@@ -50,13 +83,14 @@ impl Neighbours {
 
     fn build_pairs(&mut self, frame: &Frame, radius: f64) {
         let r2 = radius * radius;
+        let period = period(frame.arena);
         for (i, &p) in frame.pos.iter().enumerate() {
             self.start.push(self.items.len());
             for (j, &q) in frame.pos.iter().enumerate() {
                 if i == j {
                     continue;
                 }
-                let d = frame.arena.delta(p, q);
+                let d = delta(period, p, q);
                 let d2 = d[0] * d[0] + d[1] * d[1];
                 if d2 < r2 {
                     self.items.push(Nb {
@@ -114,7 +148,7 @@ impl Neighbours {
                         if j as usize == i {
                             continue;
                         }
-                        let d = frame.arena.delta(p, frame.pos[j as usize]);
+                        let d = delta(Some(size), p, frame.pos[j as usize]);
                         let d2 = d[0] * d[0] + d[1] * d[1];
                         if d2 < r2 {
                             self.items.push(Nb {

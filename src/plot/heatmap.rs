@@ -193,16 +193,6 @@ fn colour_bar(
         .set_label_area_size(LabelAreaPosition::Right, LABELS)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(draw_err(path))?;
-    let mut mesh = chart.configure_mesh();
-    mesh.disable_mesh()
-        .disable_x_axis()
-        .y_labels(7)
-        .label_style(("sans-serif", 13))
-        .axis_desc_style(("sans-serif", 15));
-    if !map.value_label.is_empty() {
-        mesh.y_desc(&map.value_label);
-    }
-    mesh.draw().map_err(draw_err(path))?;
     let step = (hi - lo) / COLORBAR_STEPS as f64;
     chart
         .draw_series((0..COLORBAR_STEPS).map(|k| {
@@ -228,5 +218,16 @@ fn colour_bar(
             BLACK.stroke_width(1),
         )))
         .map_err(draw_err(path))?;
+    // The axis last, so that the bar does not cover its ticks.
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh()
+        .disable_x_axis()
+        .y_labels(7)
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15));
+    if !map.value_label.is_empty() {
+        mesh.y_desc(&map.value_label);
+    }
+    mesh.draw().map_err(draw_err(path))?;
     Ok(())
 }

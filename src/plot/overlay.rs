@@ -3,7 +3,7 @@
 //!
 //! Shared by the heat maps ([`super::heatmap`]) and the animated runs ([`super::gif`]). Arena charts keep
 //! one metre the same length on both axes. Lines are clipped to the extent; markers whose centre lies
-//! outside it are not drawn; non-finite coordinates are skipped.
+//! outside it are not drawn; non-finite coordinates are skipped (a non-finite heading only drops the arrow).
 
 use super::{draw_err, Canvas};
 use crate::error::{Error, Result};
@@ -124,7 +124,7 @@ pub struct Marker {
     pub x: f64,
     /// Centre y (m).
     pub y: f64,
-    /// Heading (rad, counter-clockwise from +x); `Some` draws an arrow along it.
+    /// Heading (rad, counter-clockwise from +x); a finite `Some` draws an arrow along it.
     pub heading: Option<f64>,
     /// Body radius (m); drawn at least [`MIN_MARKER_PX`] pixels across the radius.
     pub radius_m: f64,
@@ -280,12 +280,9 @@ pub(crate) fn draw_markers(
     let plot = chart.plotting_area();
     let base = plot.get_base_pixel();
     let canvas = plot.strip_coord_spec();
-    let visible = markers.iter().filter(|m| {
-        m.x.is_finite()
-            && m.y.is_finite()
-            && extent.contains(m.x, m.y)
-            && m.heading.is_none_or(f64::is_finite)
-    });
+    let visible = markers
+        .iter()
+        .filter(|m| m.x.is_finite() && m.y.is_finite() && extent.contains(m.x, m.y));
     for m in visible.clone() {
         let (px, py) = plot.map_coordinate(&(m.x, m.y));
         let c = (f64::from(px - base.0), f64::from(py - base.1));
@@ -323,7 +320,9 @@ pub(crate) fn draw_markers(
         }
     }
     for m in visible {
-        let Some(h) = m.heading else { continue };
+        let Some(h) = m.heading.filter(|h| h.is_finite()) else {
+            continue;
+        };
         let (px, py) = plot.map_coordinate(&(m.x, m.y));
         let c = (f64::from(px - base.0), f64::from(py - base.1));
         let r = marker_radius_px(m, scale);

@@ -210,6 +210,20 @@ fn widen((lo, hi): (f64, f64), pad_fraction: f64) -> Range<f64> {
     }
 }
 
+/// A log-axis tick label: `0.5`, `20`, `1e5`, `2.5e-4`.
+fn log_tick(v: &f64) -> String {
+    let v = *v;
+    if v != 0.0 && !(1e-3..1e4).contains(&v.abs()) {
+        let s = format!("{v:.2e}");
+        let (mantissa, exp) = s.split_once('e').unwrap_or((&s, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        format!("{mantissa}e{exp}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
 /// Draw `plot` and write it to `path` as a PNG (atomically).
 ///
 /// Errors when no series has a finite point (empty data), when a series' `y` or band lengths differ from
@@ -243,9 +257,10 @@ pub fn line_plot(path: impl AsRef<Path>, plot: &LinePlot) -> Result<()> {
             } else {
                 (lo / 2.0, hi * 2.0)
             };
-            draw(root, plot, &prepared, x, (lo..hi).log_scale(), path)
+            let y = (lo..hi).log_scale();
+            draw(root, plot, &prepared, x, y, Some(&log_tick), path)
         } else {
-            draw(root, plot, &prepared, x, widen(yr, 0.05), path)
+            draw(root, plot, &prepared, x, widen(yr, 0.05), None, path)
         }
     })
 }
@@ -257,6 +272,7 @@ fn draw<Y>(
     prepared: &[Prepared],
     x: Range<f64>,
     y: Y,
+    y_format: Option<&dyn Fn(&f64) -> String>,
     path: &Path,
 ) -> Result<()>
 where
@@ -273,16 +289,17 @@ where
         builder.caption(&plot.title, ("sans-serif", 20));
     }
     let mut chart = builder.build_cartesian_2d(x, y).map_err(draw_err(path))?;
-    chart
-        .configure_mesh()
-        .x_desc(&plot.x_label)
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&plot.x_label)
         .y_desc(&plot.y_label)
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15))
         .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(215, 215, 215))
-        .draw()
-        .map_err(draw_err(path))?;
+        .bold_line_style(RGBColor(215, 215, 215));
+    if let Some(format) = y_format {
+        mesh.y_label_formatter(format);
+    }
+    mesh.draw().map_err(draw_err(path))?;
 
     for p in prepared {
         let fill = p.color.mix(0.2).filled();

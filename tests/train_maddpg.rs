@@ -1,0 +1,238 @@
+//! MADDPG: updates reduce the TD error, soft updates mix by tau, checkpoints resume bit for bit, a short
+//! run learns, and a model refuses a world with another layout.
+mod common;
+
+use rand::SeedableRng;
+use swarmlens::policy::{Activation, Mlp, MlpSpec};
+use swarmlens::train::maddpg::{soft_update, LearnConfig, Learner};
+use swarmlens::train::replay::{Batch, Replay};
+use swarmlens::train::Trainer;
+
+fn cfg() -> LearnConfig {
+    LearnConfig {
+        lr_actor: 1e-3,
+        lr_critic: 1e-3,
+        gamma: 0.9,
+        tau: 0.01,
+        grad_clip: 10.0,
+        weight_decay: 0.0,
+        action_reg: 0.0,
+    }
+}
+
+fn spec(i: usize, o: usize, out: Activation) -> MlpSpec {
+    MlpSpec {
+        input: i,
+        hidden: vec![32, 32],
+        output: o,
+        hidden_activation: Activation::Relu,
+        output_activation: out,
+    }
+}
+
+#[test]
+fn critic_updates_reduce_the_td_error_on_a_fixed_batch() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut l = Learner::new(
+        spec(6, 2, Activation::Tanh),
+        spec(8, 1, Activation::None),
+        cfg(),
+        &mut rng,
+    )
+    .unwrap();
+    let n = 128;
+    use rand::Rng;
+    let obs: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let next: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let act: Vec<f32> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+    // a reward the critic can learn: a function of the observation and action
+    let rew: Vec<f32> = (0..n).map(|i| obs[6 * i] - 0.5 * act[2 * i + 1]).collect();
+    let b = Batch {
+        obs,
+        act,
+        rew,
+        next,
+    };
+    let before = l.td_error(&b).unwrap();
+    for _ in 0..300 {
+        l.update(&b).unwrap();
+    }
+    let after = l.td_error(&b).unwrap();
+    assert!(after < 0.3 * before, "TD error {before} -> {after}");
+}
+
+#[test]
+fn soft_update_mixes_parameters_by_tau() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    let s = spec(3, 2, Activation::Tanh);
+    let a = Mlp::new(s.clone(), &mut rng).unwrap();
+    let b = Mlp::new(s, &mut rng).unwrap();
+    let before: Vec<Vec<f32>> = a
+        .vars()
+        .iter()
+        .map(|v| v.as_tensor().flatten_all().unwrap().to_vec1().unwrap())
+        .collect();
+    soft_update(&a, &b, 0.25).unwrap();
+    for ((va, vb), old) in a.vars().iter().zip(b.vars()).zip(before) {
+        let now: Vec<f32> = va.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+        let src: Vec<f32> = vb.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+        for ((x, s), o) in now.iter().zip(&src).zip(&old) {
+            assert!((x - (0.25 * s + 0.75 * o)).abs() < 1e-7);
+        }
+    }
+}
+
+#[test]
+fn the_replay_buffer_round_trips_and_overwrites_oldest_first() {
+    let mut r = Replay::new(2, 1, 3);
+    for k in 0..5 {
+        let f = k as f32;
+        r.push(&[f, f], &[f], &[f], &[f + 0.5, f + 0.5]);
+    }
+    assert!(r.is_full());
+    let mut bytes = Vec::new();
+    r.write(&mut bytes).unwrap();
+    let back = Replay::read(&mut bytes.as_slice(), std::path::Path::new("x.bin")).unwrap();
+    assert_eq!(r, back);
+    let mut b = Batch::default();
+    r.sample(200, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0), &mut b);
+    let mut seen: Vec<i32> = b.rew.iter().map(|&x| x as i32).collect();
+    seen.sort();
+    seen.dedup();
+    assert_eq!(
+        seen,
+        vec![2, 3, 4],
+        "the two oldest transitions were overwritten"
+    );
+}
+
+fn weights(tr: &Trainer) -> Vec<u32> {
+    tr.learners
+        .iter()
+        .flatten()
+        .flat_map(|l| [&l.actor, &l.critic, &l.actor_target, &l.critic_target])
+        .flat_map(|m| {
+            m.vars().into_iter().flat_map(|v| {
+                v.as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap()
+            })
+        })
+        .map(f32::to_bits)
+        .collect()
+}
+
+#[test]
+fn a_resumed_run_matches_an_uninterrupted_one_bit_for_bit() {
+    let config = common::root().join("tests/data/train/tiny.toml");
+    let mut full = Trainer::new(&config).unwrap();
+    for _ in 0..8 {
+        full.episode().unwrap();
+    }
+    let mut first = Trainer::new(&config).unwrap();
+    for _ in 0..4 {
+        first.episode().unwrap();
+    }
+    assert!(
+        first.counters.updates >= 100,
+        "{} updates before the checkpoint",
+        first.counters.updates
+    );
+    let dir = common::tempdir();
+    let ck = dir.path().join("checkpoint");
+    first.save_checkpoint(&ck).unwrap();
+    drop(first);
+    let mut resumed = Trainer::new(&config).unwrap();
+    resumed.load_checkpoint(&ck).unwrap();
+    assert_eq!(resumed.counters.episode, 4);
+    for _ in 0..4 {
+        resumed.episode().unwrap();
+    }
+    assert_eq!(resumed.counters.updates, full.counters.updates);
+    assert!(
+        resumed.counters.updates - 100 >= 100,
+        "at least 100 updates after the checkpoint"
+    );
+    assert_eq!(
+        weights(&resumed),
+        weights(&full),
+        "weights differ after resuming"
+    );
+    // a checkpoint written twice to the same place replaces the first atomically
+    resumed.save_checkpoint(&ck).unwrap();
+    assert!(ck.join("counters.json").exists() && !dir.path().join(".checkpoint.tmp").exists());
+}
+
+/// Mean prey return per agent of the team-1 actor on fixed seeds, without exploration.
+fn prey_return(tr: &Trainer, actor: &Mlp) -> f64 {
+    let mut env = swarmlens::task::Env::new(&tr.world, 0).unwrap();
+    let mut total = 0.0;
+    let mut obs = Vec::new();
+    for seed in 100..106 {
+        env.reset(seed).unwrap();
+        while !env.done() {
+            env.observe(1, &mut obs);
+            let a = actor.forward_rows(&obs, env.members(1).len()).unwrap();
+            let info = env.step(&[&[0.0, 0.0], &a]).unwrap();
+            total += info.rewards[1].iter().map(|&r| r as f64).sum::<f64>() / 6.0;
+        }
+    }
+    total / 6.0
+}
+
+#[test]
+fn a_short_run_improves_the_return_over_the_untrained_policy() {
+    let config = common::root().join("tests/data/train/tiny_prey.toml");
+    let mut tr = Trainer::new(&config).unwrap();
+    assert!(tr.learners[0].is_none(), "the predator does not learn here");
+    let untrained = tr.learners[1].as_ref().unwrap().actor.deep_clone().unwrap();
+    for _ in 0..40 {
+        tr.episode().unwrap();
+    }
+    let before = prey_return(&tr, &untrained);
+    let after = prey_return(&tr, &tr.learners[1].as_ref().unwrap().actor);
+    assert!(after > before + 0.2, "prey return {before} -> {after}");
+}
+
+#[test]
+fn a_model_refuses_a_world_with_another_layout() {
+    let config = common::root().join("tests/data/train/tiny.toml");
+    let mut tr = Trainer::new(&config).unwrap();
+    tr.episode().unwrap();
+    let dir = common::tempdir();
+    let m = dir.path().join("model");
+    tr.save_model(&m, serde_json::json!({})).unwrap();
+    let model = swarmlens::policy::model::Model::load(&m).unwrap();
+    // same layout, other population sizes: fine
+    let w = common::shipped("pursuit_walled.toml");
+    let env = swarmlens::task::Env::new(&w, 0).unwrap();
+    model.for_team(&env, 1).unwrap();
+    // another observation layout (4 prey slots instead of 6): refused, naming the slot
+    let w = common::world(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 1.0
+        [[population]]
+        team = "predator"
+        robot = "../robots/predator.urdf"
+        count = 1
+        [[population]]
+        team = "prey"
+        robot = "../robots/prey.urdf"
+        count = 6
+        [task]
+        kind = "pursuit"
+        n_prey = 4
+        "#,
+    );
+    let env = swarmlens::task::Env::new(&w, 0).unwrap();
+    let e = model.for_team(&env, 1).unwrap_err().to_string();
+    assert!(e.contains("model.json") && e.contains("inputs"), "{e}");
+    // an assembly world: another task
+    let env = swarmlens::task::Env::new(&common::shipped("star_assembly.toml"), 0).unwrap();
+    let e = model.for_team(&env, 0).unwrap_err().to_string();
+    assert!(e.contains("robot"), "{e}");
+}
