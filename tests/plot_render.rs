@@ -388,3 +388,37 @@ fn contour_of_a_radial_field_is_a_closed_circle() {
         assert!((p[0].hypot(p[1]) - 0.6).abs() < cell, "{p:?}");
     }
 }
+
+#[test]
+fn tiny_and_degenerate_figures_do_not_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tiny.png");
+    let mut plot = LinePlot::new("t", "x", "y");
+    plot.series = vec![Series::new("one point", vec![1.0], vec![1e300])];
+    line_plot(&path, &plot).unwrap();
+    plot.size = (64, 64);
+    let _ = line_plot(&path, &plot);
+    plot.log_y = true;
+    plot.series = vec![Series::new("", vec![0.0, 0.0], vec![1e-300, 1e-300])];
+    let _ = line_plot(&path, &plot);
+
+    let mut map = gradient(3);
+    map.size = (64, 64);
+    assert!(heatmap(&path, &map).is_err(), "no room for the arena");
+    let mut map = HeatMap::new(vec![1.0, 2.0], 2, 1, Extent::new(0.0, 1000.0, 0.0, 0.001));
+    map.contour_levels = vec![1.5];
+    let _ = heatmap(&path, &map);
+
+    let mut bars = BarChart::new("", "", vec!["zero".into()], vec![0.0]);
+    bar_chart(&path, &bars).unwrap();
+    bars.size = (64, 64);
+    let _ = bar_chart(&path, &bars);
+
+    let extent = Extent::new(0.0, 1.0, 0.0, 1.0);
+    assert!(
+        GifWriter::create(dir.path().join("tiny.gif"), extent, (64, 64), 10)
+            .unwrap()
+            .push(&Frame::default())
+            .is_err()
+    );
+}

@@ -111,7 +111,7 @@ impl CouzinParams {
     }
 
     /// The 2002 paper's values in its units (body lengths, seconds) for a regime: r_r = 1, Δr_a = 14,
-    /// α = 270°, θ = 40°/s, σ = 0.05, with Δr_o = 0 (swarm), 2 (torus) or 12 (parallel); speed 3 and
+    /// α = 270°, θ = 40°/s, σ = 0.05, with Δr_o = 0 (swarm), 2 (torus) or 14 (parallel); speed 3 and
     /// τ = 0.1 s belong to the kinematic run ([`super::kinematic::couzin_regimes`]).
     pub fn paper_2002(regime: Regime) -> CouzinParams {
         CouzinParams {
@@ -119,7 +119,7 @@ impl CouzinParams {
             zone_orientation: match regime {
                 Regime::Swarm => 0.0,
                 Regime::Torus => 2.0,
-                Regime::Parallel => 12.0,
+                Regime::Parallel => 14.0,
             },
             zone_attraction: 14.0,
             perception_deg: 270.0,

@@ -346,7 +346,7 @@ impl Default for CouzinSettings {
             n: 100,
             speed: 3.0,
             dt: 0.1,
-            spread: 5.0,
+            spread: 10.0,
             runs: 4,
             warmup: 1500,
             measure: 500,

@@ -64,12 +64,15 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .unwrap_or(1)
     });
     let what = a.what.as_str();
+    if what == "train" {
+        return bench_train(a);
+    }
     if !matches!(what, "sim" | "env") {
         return Err(Error::input(
             "--what",
             "command line",
             "what",
-            format!("unknown measurement {what:?} (known: sim, env)"),
+            format!("unknown measurement {what:?} (known: sim, env, train)"),
         ));
     }
     for w in &worlds {
@@ -182,4 +185,47 @@ pub fn bench_env(world: &World, steps: u64, threads: usize, envs: usize) -> Resu
     })?;
     let agent_steps = (envs * world.agent_count()) as f64 * steps as f64;
     Ok((agent_steps / start.elapsed().as_secs_f64(), worst))
+}
+
+/// Training throughput of every shipped config (`models/*/train.toml`): environment steps per second of the
+/// exploring rollouts (all environments of the batch) and gradient updates per second (one team).
+fn bench_train(a: &BenchArgs) -> Result<()> {
+    let dir = if Path::new("models").is_dir() { PathBuf::from("models") } else { Path::new(env!("CARGO_MANIFEST_DIR")).join("models") };
+    let mut configs: Vec<PathBuf> = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?.filter_map(|e| e.ok().map(|e| e.path().join("train.toml"))).filter(|p| p.exists()).collect();
+    configs.sort();
+    for c in configs {
+        let mut tr = crate::train::Trainer::new(&c)?;
+        let updates = tr.cfg.updates_per_episode;
+        tr.cfg.updates_per_episode = 0;
+        let start = Instant::now();
+        tr.episode()?;
+        let secs = start.elapsed().as_secs_f64();
+        let env_steps = tr.counters.env_steps as f64 * tr.cfg.n_envs as f64;
+        let agents = tr.world.agent_count() as f64;
+        // enough transitions for the updates: one more rollout where the first is too short
+        while !tr.learn(0)?.1 && tr.counters.episode < 20 {
+            tr.episode()?;
+        }
+        let n = a.steps.clamp(1, updates.max(1) as u64 * 2) as usize;
+        let start = Instant::now();
+        let (_, did) = tr.learn(n)?;
+        let usecs = start.elapsed().as_secs_f64();
+        let teams = tr.learners.iter().filter(|l| l.is_some()).count().max(1) as f64;
+        println!(
+            "{}",
+            serde_json::json!({
+                "what": "train",
+                "config": c.display().to_string(),
+                "world_hash": tr.world.hash,
+                "threads": tr.cfg.threads,
+                "n_envs": tr.cfg.n_envs,
+                "env_steps_per_s": env_steps / secs,
+                "agent_steps_per_s": env_steps * agents / secs,
+                "updates_per_s": if did { n as f64 * teams / usecs } else { f64::NAN },
+                "batch_size": tr.cfg.batch_size,
+                "hidden": tr.cfg.net.hidden,
+            })
+        );
+    }
+    Ok(())
 }

@@ -2,7 +2,7 @@
 //! the grid in viridis with a colour bar, optional level-set contours and overlays (agents, trajectories,
 //! shape outlines, Voronoi edges).
 //!
-//! Drawing order, bottom to top: cells, Voronoi edges, contours (black with a white halo), shape outline,
+//! Drawing order, bottom to top: cells, Voronoi edges, contours (black, 2 px), shape outline,
 //! trajectories, agents. The arena keeps one metre the same length on both axes.
 
 use super::overlay::{self, Extent, Marker, Segment};
@@ -90,7 +90,7 @@ pub fn viridis(v: f64, (lo, hi): (f64, f64)) -> RGBColor {
 /// Draw `map` and write it to `path` as a PNG (atomically).
 ///
 /// Errors on a grid whose size is not `nx * ny`, a grid with no finite value, a bad extent or colour range,
-/// or a figure size outside the limits of [`super::check_size`].
+/// or a figure size outside [`super::MIN_SIDE_PX`]..=[`super::MAX_SIDE_PX`].
 pub fn heatmap(path: impl AsRef<Path>, map: &HeatMap) -> Result<()> {
     let path = path.as_ref();
     let invalid = |m: String| Error::Invalid(format!("{}: heat map: {m}", path.display()));
@@ -157,9 +157,7 @@ pub fn heatmap(path: impl AsRef<Path>, map: &HeatMap) -> Result<()> {
             .map_err(draw_err(path))?;
 
         overlay::draw_voronoi(&mut chart, e, &map.voronoi, path)?;
-        let halo = WHITE.mix(0.8).stroke_width(3);
-        overlay::draw_polylines(&mut chart, e, &contour_points, halo, path)?;
-        overlay::draw_polylines(&mut chart, e, &contour_points, BLACK.stroke_width(1), path)?;
+        overlay::draw_polylines(&mut chart, e, &contour_points, BLACK.stroke_width(2), path)?;
         overlay::draw_outline(&mut chart, e, &map.outline, path)?;
         overlay::draw_trajectories(&mut chart, e, &map.trajectories, path)?;
         overlay::draw_markers(&chart, e, &map.markers, path)?;
@@ -223,6 +221,7 @@ fn colour_bar(
     mesh.disable_mesh()
         .disable_x_axis()
         .y_labels(7)
+        .set_tick_mark_size(LabelAreaPosition::Right, 6)
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15));
     if !map.value_label.is_empty() {

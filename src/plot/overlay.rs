@@ -1,7 +1,7 @@
 //! What is drawn over an arena: its extent, agents as markers (red triangles for predators, white discs for
 //! prey and assembly robots, with an arrow for the heading), trajectories, shape outlines and Voronoi edges.
 //!
-//! Shared by the heat maps ([`super::heatmap`]) and the animated runs ([`super::gif`]). Arena charts keep
+//! Shared by the heat maps ([`mod@super::heatmap`]) and the animated runs ([`super::gif`]). Arena charts keep
 //! one metre the same length on both axes. Lines are clipped to the extent; markers whose centre lies
 //! outside it are not drawn; non-finite coordinates are skipped (a non-finite heading only drops the arrow).
 
@@ -349,7 +349,8 @@ fn marker_radius_px(m: &Marker, px_per_m: f64) -> f64 {
     }
 }
 
-/// An arrow from the centre `c` (pixels, y down) along heading `h`: shaft and two barbs.
+/// An arrow from the rim of a body of radius `r` at `c` (pixels, y down) along heading `h`: shaft and
+/// two barbs.
 fn arrow(c: (f64, f64), h: f64, r: f64) -> [Vec<(i32, i32)>; 3] {
     let len = r + (2.0 * r).max(10.0);
     let at = |from: (f64, f64), angle: f64, dist: f64| {
@@ -360,7 +361,7 @@ fn arrow(c: (f64, f64), h: f64, r: f64) -> [Vec<(i32, i32)>; 3] {
     let barb = (0.35 * len).clamp(4.0, 10.0);
     let spread = 150f64.to_radians();
     [
-        vec![px(c), px(tip)],
+        vec![px(at(c, h, r)), px(tip)],
         vec![px(tip), px(at(tip, h + spread, barb))],
         vec![px(tip), px(at(tip, h - spread, barb))],
     ]

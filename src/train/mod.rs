@@ -323,26 +323,7 @@ impl Trainer {
                 *m += v / n_envs as f64;
             }
         }
-        let mut critic_loss = vec![f64::NAN; teams];
-        let mut b = Batch::default();
-        let mut did_update = false;
-        for (t, cl) in critic_loss.iter_mut().enumerate() {
-            if self.learners[t].is_none()
-                || self.buffers[t].len() < self.cfg.warmup.max(self.cfg.batch_size)
-            {
-                continue;
-            }
-            let mut sum = 0.0;
-            for _ in 0..self.cfg.updates_per_episode {
-                self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
-                let l = self.learners[t]
-                    .as_mut()
-                    .ok_or_else(|| Error::Invalid("no learner".into()))?;
-                sum += l.update(&b)?.critic_loss;
-            }
-            *cl = sum / self.cfg.updates_per_episode.max(1) as f64;
-            did_update = true;
-        }
+        let (critic_loss, did_update) = self.learn(self.cfg.updates_per_episode)?;
         if did_update {
             self.counters.updates += self.cfg.updates_per_episode as u64;
         }
@@ -355,6 +336,28 @@ impl Trainer {
             metrics,
             critic_loss,
         })
+    }
+
+    /// `n` updates of every learning team whose buffer holds enough transitions; the mean critic loss per
+    /// team (NaN where none) and whether any team updated.
+    pub fn learn(&mut self, n: usize) -> Result<(Vec<f64>, bool)> {
+        let mut critic_loss = vec![f64::NAN; self.learners.len()];
+        let mut b = Batch::default();
+        let mut did_update = false;
+        for (t, cl) in critic_loss.iter_mut().enumerate() {
+            if self.learners[t].is_none() || self.buffers[t].len() < self.cfg.warmup.max(self.cfg.batch_size) {
+                continue;
+            }
+            let mut sum = 0.0;
+            for _ in 0..n {
+                self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
+                let l = self.learners[t].as_mut().ok_or_else(|| Error::Invalid("no learner".into()))?;
+                sum += l.update(&b)?.critic_loss;
+            }
+            *cl = sum / n.max(1) as f64;
+            did_update = true;
+        }
+        Ok((critic_loss, did_update))
     }
 
     /// Observations of team `t` stacked over environments, masked slots zeroed.
