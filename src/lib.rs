@@ -16,6 +16,7 @@ pub mod baseline;
 pub mod cli;
 pub mod control;
 pub mod error;
+pub mod explain;
 pub mod io;
 pub mod plot;
 pub mod policy;

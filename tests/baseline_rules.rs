@@ -7,9 +7,7 @@ use swarmlens::baseline::couzin::{Couzin, CouzinParams, Regime};
 use swarmlens::baseline::kinematic::{polarisation, Kinematic, Space};
 use swarmlens::baseline::reynolds::{Reynolds, ReynoldsParams};
 use swarmlens::baseline::vicsek::{Vicsek, VicsekParams};
-use swarmlens::baseline::{
-    unicycle_action, Baseline, BaselineConfig, Flee, Frame, Rule,
-};
+use swarmlens::baseline::{unicycle_action, Baseline, BaselineConfig, Flee, Frame, Rule};
 use swarmlens::control::{self, act_all, Controller, Zero};
 use swarmlens::task::Env;
 use swarmlens::world::Arena;
@@ -37,7 +35,10 @@ fn vicsek_at_zero_noise_aligns_a_random_start() {
     for seed in [1, 2, 3] {
         let mut k = vicsek_box(100, seed);
         let start = k.polarisation();
-        assert!(start < 0.3, "random start should be disordered, got {start}");
+        assert!(
+            start < 0.3,
+            "random start should be disordered, got {start}"
+        );
         let mut rule = vicsek(0.0, seed);
         for _ in 0..400 {
             k.step(&mut rule);
@@ -161,9 +162,20 @@ fn couzin_repulsion_zone_has_priority() {
         "desired {d:?}, expected straight away from the repulsion neighbour {away:?}"
     );
     // without the intruder the same neighbours steer it elsewhere (orientation + attraction)
-    let (pos2, dir2) = (pos[..1].iter().chain(&pos[2..]).copied().collect::<Vec<_>>(), {
-        dir[..1].iter().chain(&dir[2..]).copied().collect::<Vec<_>>()
-    });
+    let (pos2, dir2) = (
+        pos[..1]
+            .iter()
+            .chain(&pos[2..])
+            .copied()
+            .collect::<Vec<_>>(),
+        {
+            dir[..1]
+                .iter()
+                .chain(&dir[2..])
+                .copied()
+                .collect::<Vec<_>>()
+        },
+    );
     let mut out2 = vec![[0.0; 2]; pos2.len()];
     rule.desired(
         &Frame {
@@ -296,8 +308,16 @@ fn vicsek_prey_align_in_the_rapier_world() {
 #[test]
 fn unicycle_action_turns_toward_the_desired_heading_within_limits() {
     let r = pursuit().populations[1].robot; // prey: max_turn_rate 5 rad/s, dt 0.1 -> 0.5 rad per step
-    // 0.2 rad to the left: reachable in one step
-    let a = unicycle_action(&r, 0.0, [0.5, 0.0], [0.2f64.cos(), 0.2f64.sin()], 1.0, None, 0.1);
+                                            // 0.2 rad to the left: reachable in one step
+    let a = unicycle_action(
+        &r,
+        0.0,
+        [0.5, 0.0],
+        [0.2f64.cos(), 0.2f64.sin()],
+        1.0,
+        None,
+        0.1,
+    );
     assert!((a[0] - 0.4).abs() < 1e-12, "a_R = {}", a[0]);
     assert_eq!(a[1], 1.0, "full speed wanted at top speed: a_F = {}", a[1]);
     // straight behind: saturated; with Couzin's theta = 40 deg/s the turn is limited to theta / 5 rad/s
@@ -334,7 +354,10 @@ fn controllers_are_known_by_name_with_a_config() {
     }
     let cfg = BaselineConfig::default();
     assert!(control::builtin("couzin", 1, 1, Some(&cfg)).is_ok());
-    let err = control::builtin("boids", 1, 1, None).err().unwrap().to_string();
+    let err = control::builtin("boids", 1, 1, None)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(err.contains("vicsek") && err.contains("boids"), "{err}");
     let spec = control::ControllerSpec::parse("prey=couzin,predator=zero").unwrap();
     let ctls = control::build(&spec, &env, 1).unwrap();
@@ -416,7 +439,10 @@ fn rules_see_minimum_images_on_the_torus() {
     );
     let s = std::f64::consts::FRAC_1_SQRT_2;
     for o in out {
-        assert!((o[0] - s).abs() < 1e-12 && (o[1] - s).abs() < 1e-12, "{o:?}");
+        assert!(
+            (o[0] - s).abs() < 1e-12 && (o[1] - s).abs() < 1e-12,
+            "{o:?}"
+        );
     }
     assert!((polarisation(&out) - 1.0).abs() < 1e-12);
 }

@@ -402,6 +402,14 @@ fn tiny_and_degenerate_figures_do_not_panic() {
     plot.series = vec![Series::new("", vec![0.0, 0.0], vec![1e-300, 1e-300])];
     let _ = line_plot(&path, &plot);
 
+    plot.log_y = false;
+    plot.series = vec![Series::new("huge", vec![0.0, 1.0], vec![-1e308, 1e308])];
+    assert!(line_plot(&path, &plot).is_err());
+    let huge = HeatMap::new(vec![-1e308, 1e308], 2, 1, Extent::new(0.0, 1.0, 0.0, 1.0));
+    assert!(heatmap(&path, &huge).is_err());
+    let huge = BarChart::new("", "", vec!["a".into(), "b".into()], vec![-1e308, 1e308]);
+    assert!(bar_chart(&path, &huge).is_err());
+
     let mut map = gradient(3);
     map.size = (64, 64);
     assert!(heatmap(&path, &map).is_err(), "no room for the arena");

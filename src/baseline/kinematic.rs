@@ -15,8 +15,8 @@
 //!   `p = |sum_i v_i| / N` and milling (angular momentum) `m = |sum_i u_ic x v_i| / N`, `u_ic` the unit vector
 //!   from the group's centre to particle i.
 //!
-//! [`write_validation`] runs both and writes CSV files (and PNG plots when the crate has a plot module) plus
-//! a markdown table of the measured numbers.
+//! [`write_validation`] runs both and writes CSV files, PNG plots and markdown tables of the measured
+//! numbers.
 
 use super::couzin::{Couzin, CouzinParams, Regime};
 use super::vicsek::{Vicsek, VicsekParams};
@@ -452,46 +452,66 @@ pub fn couzin_csv(points: &[RegimePoint]) -> String {
 /// Markdown tables of the measured numbers: order parameter against eta (one column per N), and the
 /// Couzin regimes.
 pub fn validation_markdown(v: &[VicsekPoint], c: &[RegimePoint]) -> String {
-    let mut ns: Vec<usize> = v.iter().map(|p| p.n).collect();
-    ns.dedup();
-    let mut etas: Vec<f64> = v.iter().map(|p| p.eta).collect();
-    etas.sort_by(f64::total_cmp);
-    etas.dedup();
-    let mut s = String::from("| eta |");
-    for n in &ns {
-        let _ = write!(s, " N = {n} |");
-    }
-    s.push_str("\n|---|");
-    for _ in &ns {
-        s.push_str("---|");
-    }
-    s.push('\n');
-    for eta in &etas {
-        let _ = write!(s, "| {eta:.1} |");
+    let mut s = String::new();
+    if !v.is_empty() {
+        let mut ns: Vec<usize> = v.iter().map(|p| p.n).collect();
+        ns.dedup();
+        let mut etas: Vec<f64> = v.iter().map(|p| p.eta).collect();
+        etas.sort_by(f64::total_cmp);
+        etas.dedup();
+        s.push_str("| eta |");
         for n in &ns {
-            match v.iter().find(|p| p.n == *n && p.eta == *eta) {
-                Some(p) => {
-                    let _ = write!(s, " {:.3} ± {:.3} |", p.order, p.sem);
-                }
-                None => s.push_str(" |"),
-            }
+            let _ = write!(s, " N = {n} |");
+        }
+        s.push_str("\n|---|");
+        for _ in &ns {
+            s.push_str("---|");
         }
         s.push('\n');
+        for eta in &etas {
+            let _ = write!(s, "| {eta:.1} |");
+            for n in &ns {
+                match v.iter().find(|p| p.n == *n && p.eta == *eta) {
+                    Some(p) => {
+                        let _ = write!(s, " {:.3} ± {:.3} |", p.order, p.sem);
+                    }
+                    None => s.push_str(" |"),
+                }
+            }
+            s.push('\n');
+        }
     }
-    s.push_str("\n| regime | Δr_o | polarisation | milling |\n|---|---|---|---|\n");
-    for p in c {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} |",
-            p.regime.name(),
-            p.zone_orientation,
-            p.polarisation,
-            p.polarisation_sem,
-            p.milling,
-            p.milling_sem
-        );
+    if !c.is_empty() {
+        if !s.is_empty() {
+            s.push('\n');
+        }
+        s.push_str("| regime | Δr_o | polarisation | milling |\n|---|---|---|---|\n");
+        for p in c {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} |",
+                p.regime.name(),
+                p.zone_orientation,
+                p.polarisation,
+                p.polarisation_sem,
+                p.milling,
+                p.milling_sem
+            );
+        }
     }
     s
+}
+
+/// Polarisation and milling at every step of one Couzin run with `params` (warm-up included).
+pub fn couzin_series(params: &CouzinParams, s: &CouzinSettings, seed: u64) -> Vec<(f64, f64)> {
+    let mut k = Kinematic::random(s.n, Space::Open, s.speed, s.dt, s.spread, seed);
+    let mut rule = Couzin::new(params.clone(), seed, 1);
+    let mut out = vec![(k.polarisation(), k.milling())];
+    for _ in 0..s.warmup + s.measure {
+        k.step(&mut rule);
+        out.push((k.polarisation(), k.milling()));
+    }
+    out
 }
 
 /// Everything the validation measured.
@@ -501,22 +521,94 @@ pub struct Validation {
     pub vicsek: Vec<VicsekPoint>,
     /// The Couzin regimes.
     pub couzin: Vec<RegimePoint>,
+    /// Polarisation and milling over time of the first run of each regime, in [`Regime::ALL`] order.
+    pub couzin_series: Vec<Vec<(f64, f64)>>,
 }
 
-/// Run both validations and write `vicsek_order.csv`, `couzin_regimes.csv` and `validation.md` (the
-/// markdown tables) into `dir` (created if needed).
+/// Run both validations and write into `dir` (created if needed): `vicsek_order.csv`,
+/// `couzin_regimes.csv`, `couzin_series.csv` (`step,t,regime,polarisation,milling`), `validation.md`
+/// (the markdown tables), and the plots `vicsek_order.png` (mean and 95% band over runs) and
+/// `couzin_series.png`.
 pub fn write_validation(dir: &Path, v: &VicsekSettings, c: &CouzinSettings) -> Result<Validation> {
+    use crate::plot::{line_plot, Legend, LinePlot, Series};
     crate::io::create_dir(dir)?;
     let vicsek = vicsek_curves(v);
     let couzin = couzin_regimes(c);
+    let series: Vec<Vec<(f64, f64)>> = {
+        use rayon::prelude::*;
+        Regime::ALL
+            .par_iter()
+            .map(|&g| couzin_series(&CouzinParams::paper_2002(g), c, c.seed))
+            .collect()
+    };
     crate::io::write_atomic(dir.join("vicsek_order.csv"), vicsek_csv(&vicsek).as_bytes())?;
     crate::io::write_atomic(
         dir.join("couzin_regimes.csv"),
         couzin_csv(&couzin).as_bytes(),
     )?;
+    let mut csv = String::from("step,t,regime,polarisation,milling\n");
+    for (g, ser) in Regime::ALL.iter().zip(&series) {
+        for (k, (p, m)) in ser.iter().enumerate() {
+            let _ = writeln!(csv, "{k},{:.1},{},{p:.6},{m:.6}", k as f64 * c.dt, g.name());
+        }
+    }
+    crate::io::write_atomic(dir.join("couzin_series.csv"), csv.as_bytes())?;
     crate::io::write_atomic(
         dir.join("validation.md"),
         validation_markdown(&vicsek, &couzin).as_bytes(),
     )?;
-    Ok(Validation { vicsek, couzin })
+
+    let mut plot = LinePlot::new(
+        format!(
+            "Vicsek et al. 1995, Fig. 2a: density {}, v = {}, r = {}",
+            v.density, v.speed, v.radius
+        ),
+        "noise eta",
+        "order parameter v_a",
+    );
+    let mut ns: Vec<usize> = vicsek.iter().map(|p| p.n).collect();
+    ns.dedup();
+    for n in ns {
+        let pts: Vec<&VicsekPoint> = vicsek.iter().filter(|p| p.n == n).collect();
+        let x = pts.iter().map(|p| p.eta).collect();
+        let y: Vec<f64> = pts.iter().map(|p| p.order).collect();
+        let lo = pts.iter().map(|p| p.order - 1.96 * p.sem).collect();
+        let hi = pts.iter().map(|p| p.order + 1.96 * p.sem).collect();
+        plot.series
+            .push(Series::new(format!("N = {n}"), x, y).with_band(lo, hi));
+    }
+    plot.legend = Legend::LowerLeft;
+    line_plot(dir.join("vicsek_order.png"), &plot)?;
+
+    let mut plot = LinePlot::new(
+        format!(
+            "Couzin et al. 2002 (2-D): N = {}, r_r = 1, dr_a = 14, dr_o = 0 / 2 / 14",
+            c.n
+        ),
+        format!("time (tau = {} s)", c.dt),
+        "polarisation, milling",
+    );
+    let t: Vec<f64> = (0..series.first().map_or(0, Vec::len))
+        .map(|k| k as f64 * c.dt)
+        .collect();
+    for (g, ser) in Regime::ALL.iter().zip(&series) {
+        plot.series.push(Series::new(
+            format!("{}: polarisation", g.name()),
+            t.clone(),
+            ser.iter().map(|v| v.0).collect(),
+        ));
+        plot.series.push(Series::new(
+            format!("{}: milling", g.name()),
+            t.clone(),
+            ser.iter().map(|v| v.1).collect(),
+        ));
+    }
+    plot.legend = Legend::UpperRight;
+    plot.size = (1000, 560);
+    line_plot(dir.join("couzin_series.png"), &plot)?;
+    Ok(Validation {
+        vicsek,
+        couzin,
+        couzin_series: series,
+    })
 }

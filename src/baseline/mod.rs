@@ -523,7 +523,7 @@ fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
         return Error::input(path, "toml", "toml", msg);
     };
     let at = span.start.min(text.len());
-    let line_no = text[..at].lines().count().max(1);
+    let line_no = text[..at].matches('\n').count() + 1;
     let line_start = text[..at].rfind('\n').map_or(0, |k| k + 1);
     let line = text[line_start..].lines().next().unwrap_or("");
     // the table the line belongs to: the last `[header]` above it

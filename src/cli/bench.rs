@@ -190,8 +190,16 @@ pub fn bench_env(world: &World, steps: u64, threads: usize, envs: usize) -> Resu
 /// Training throughput of every shipped config (`models/*/train.toml`): environment steps per second of the
 /// exploring rollouts (all environments of the batch) and gradient updates per second (one team).
 fn bench_train(a: &BenchArgs) -> Result<()> {
-    let dir = if Path::new("models").is_dir() { PathBuf::from("models") } else { Path::new(env!("CARGO_MANIFEST_DIR")).join("models") };
-    let mut configs: Vec<PathBuf> = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?.filter_map(|e| e.ok().map(|e| e.path().join("train.toml"))).filter(|p| p.exists()).collect();
+    let dir = if Path::new("models").is_dir() {
+        PathBuf::from("models")
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
+    };
+    let mut configs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| Error::io(&dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path().join("train.toml")))
+        .filter(|p| p.exists())
+        .collect();
     configs.sort();
     for c in configs {
         let mut tr = crate::train::Trainer::new(&c)?;

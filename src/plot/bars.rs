@@ -94,6 +94,9 @@ pub fn bar_chart(path: impl AsRef<Path>, chart: &BarChart) -> Result<()> {
     }
     let (lo, hi) = finite_range(ends.chain([0.0])).unwrap_or((0.0, 0.0));
     let pad = 0.05 * if hi > lo { hi - lo } else { 1.0 };
+    if !(hi - lo + 2.0 * pad).is_finite() {
+        return Err(invalid("values too large to plot".into()));
+    }
     let x = (if lo < 0.0 { lo - pad } else { 0.0 })..(if hi > 0.0 { hi + pad } else { pad });
 
     render_png(path, chart.size, |root| {

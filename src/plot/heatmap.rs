@@ -120,6 +120,9 @@ pub fn heatmap(path: impl AsRef<Path>, map: &HeatMap) -> Result<()> {
             }
         }
     };
+    if !(range.1 - range.0).is_finite() {
+        return Err(invalid("values too large to plot".into()));
+    }
     let mut contours = Vec::new();
     for &level in map.contour_levels.iter().filter(|l| l.is_finite()) {
         contours.extend(contour::contour_lines(

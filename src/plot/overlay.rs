@@ -53,12 +53,13 @@ impl Extent {
         (self.xmin..=self.xmax).contains(&x) && (self.ymin..=self.ymax).contains(&y)
     }
 
-    /// An error unless all four edges are finite and the rectangle has a positive width and height.
+    /// An error unless all four edges are finite and the rectangle has a finite, positive width and height.
     pub fn check(&self, path: &Path) -> Result<()> {
         let finite = [self.xmin, self.xmax, self.ymin, self.ymax]
             .iter()
             .all(|v| v.is_finite());
-        if !finite || self.width() <= 0.0 || self.height() <= 0.0 {
+        let sized = |d: f64| d.is_finite() && d > 0.0;
+        if !finite || !sized(self.width()) || !sized(self.height()) {
             return Err(Error::Invalid(format!(
                 "{}: extent [{}, {}] x [{}, {}] must be finite with xmin < xmax and ymin < ymax",
                 path.display(),

@@ -248,6 +248,14 @@ pub fn line_plot(path: impl AsRef<Path>, plot: &LinePlot) -> Result<()> {
         )));
     };
     let x = widen(xr, 0.0);
+    let y = widen(yr, 0.05);
+    if !(x.end - x.start).is_finite() || !(y.end - y.start).is_finite() {
+        return Err(Error::Invalid(format!(
+            "{}: line plot {:?}: values too large to plot",
+            path.display(),
+            plot.title
+        )));
+    }
     render_png(path, plot.size, |root| {
         if plot.log_y {
             let (lo, hi) = yr;
@@ -260,7 +268,7 @@ pub fn line_plot(path: impl AsRef<Path>, plot: &LinePlot) -> Result<()> {
             let y = (lo..hi).log_scale();
             draw(root, plot, &prepared, x, y, Some(&log_tick), path)
         } else {
-            draw(root, plot, &prepared, x, widen(yr, 0.05), None, path)
+            draw(root, plot, &prepared, x, y, None, path)
         }
     })
 }

@@ -36,6 +36,8 @@ pub(crate) const G_ROBOT: Group = Group::GROUP_1;
 pub(crate) const G_IMAGE: Group = Group::GROUP_2;
 /// Collision group of the walls.
 pub(crate) const G_WALL: Group = Group::GROUP_3;
+/// Collision group of ghost probes (sensors that interact with nothing).
+pub(crate) const G_GHOST: Group = Group::GROUP_4;
 
 /// What the simulation knows about one agent besides its state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -364,6 +366,52 @@ impl Sim {
     pub fn seam_crossings(&self) -> u64 {
         self.seam_crossings
     }
+    /// Insert a ghost: a sensor ball on a kinematic body at `pos`, in a collision group that interacts with
+    /// nothing, so it never touches a robot or a wall and never generates a contact or intersection event.
+    /// Ghosts are not agents: no observation ever sees them. Use them on a clone of a snapshot (a simulation
+    /// rebuilt with [`Sim::from_state`]), never on a live run.
+    pub fn insert_ghost(&mut self, pos: [f64; 2], radius: f64) -> ColliderHandle {
+        let body = self.pw.insert_body(
+            RigidBodyBuilder::kinematic_position_based()
+                .translation(Vector::new(pos[0] as Real, pos[1] as Real)),
+        );
+        let c = ColliderBuilder::ball(radius as Real)
+            .sensor(true)
+            .density(0.0)
+            .collision_groups(InteractionGroups::new(
+                G_GHOST,
+                Group::NONE,
+                InteractionTestMode::And,
+            ))
+            .user_data(u128::MAX - 1);
+        let h = self.pw.insert_collider(c, Some(body));
+        // bring the broad phase up to date so that shape queries see every collider
+        self.pw.detect_collisions(&(), &());
+        h
+    }
+
+    /// The real robots a disc of `radius` at `pos` would overlap: a shape query at that pose against the
+    /// broad phase as of the last step or [`Sim::insert_ghost`] (no update per query; ghosts and torus
+    /// images excluded).
+    pub fn overlapping(&self, pos: [f64; 2], radius: f64) -> Vec<usize> {
+        let shape = rapier2d::parry::shape::Ball::new(radius as Real);
+        let pose = Pose::from_translation(Vector::new(pos[0] as Real, pos[1] as Real));
+        let filter = QueryFilter::default()
+            .exclude_sensors()
+            .groups(InteractionGroups::new(
+                G_ROBOT,
+                G_ROBOT | G_IMAGE,
+                InteractionTestMode::And,
+            ));
+        let mut out: Vec<usize> = self
+            .pw
+            .intersect_shape(pose, &shape, filter)
+            .map(|(_, c)| c.user_data as usize)
+            .collect();
+        out.sort_unstable();
+        out
+    }
+
     /// The underlying Rapier world (read-only), e.g. for queries.
     pub fn physics_world(&self) -> &PhysicsWorld {
         &self.pw

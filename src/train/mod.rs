@@ -345,13 +345,17 @@ impl Trainer {
         let mut b = Batch::default();
         let mut did_update = false;
         for (t, cl) in critic_loss.iter_mut().enumerate() {
-            if self.learners[t].is_none() || self.buffers[t].len() < self.cfg.warmup.max(self.cfg.batch_size) {
+            if self.learners[t].is_none()
+                || self.buffers[t].len() < self.cfg.warmup.max(self.cfg.batch_size)
+            {
                 continue;
             }
             let mut sum = 0.0;
             for _ in 0..n {
                 self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
-                let l = self.learners[t].as_mut().ok_or_else(|| Error::Invalid("no learner".into()))?;
+                let l = self.learners[t]
+                    .as_mut()
+                    .ok_or_else(|| Error::Invalid("no learner".into()))?;
                 sum += l.update(&b)?.critic_loss;
             }
             *cl = sum / n.max(1) as f64;

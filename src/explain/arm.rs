@@ -1,0 +1,162 @@
+//! The Agent Response Map (paper section IV): at a frozen step, a ghost probe at every cell of a grid over
+//! the arena; its observation fed in one batch to the actor (any action channel) or to the critic
+//! (`Q(o, pi(o))`). Also the spatial gradient magnitude (SGM) of a map.
+
+use super::probe::{GhostWorld, ProbeState};
+use crate::error::Result;
+use crate::policy::model::TeamPolicy;
+use crate::task::{Env, Scratch, Snapshot};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// What a map shows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmOutput {
+    /// Action channel `k` of the actor.
+    Channel(usize),
+    /// The critic's value of the actor's action, `Q(o, pi(o))`.
+    Critic,
+}
+
+/// A map over a grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Map {
+    /// Row-major values, `values[iy * nx + ix]`, `iy = 0` at `ymin`.
+    pub values: Vec<f64>,
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// `[xmin, xmax, ymin, ymax]`.
+    pub extent: [f64; 4],
+}
+
+impl Map {
+    /// Centre of cell `(ix, iy)`.
+    pub fn center(&self, ix: usize, iy: usize) -> [f64; 2] {
+        let [x0, x1, y0, y1] = self.extent;
+        [
+            x0 + (ix as f64 + 0.5) * (x1 - x0) / self.nx as f64,
+            y0 + (iy as f64 + 0.5) * (y1 - y0) / self.ny as f64,
+        ]
+    }
+    /// Cell centres in row-major order.
+    pub fn centers(&self) -> Vec<[f64; 2]> {
+        (0..self.ny)
+            .flat_map(|iy| (0..self.nx).map(move |ix| (ix, iy)))
+            .map(|(ix, iy)| self.center(ix, iy))
+            .collect()
+    }
+    /// The grid as CSV: `x,y,value`.
+    pub fn to_csv(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::from("x,y,value\n");
+        for (c, v) in self.centers().iter().zip(&self.values) {
+            let _ = writeln!(s, "{:.5},{:.5},{v:.6}", c[0], c[1]);
+        }
+        s
+    }
+}
+
+/// Settings of a map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmSpec {
+    /// Cells along x and y.
+    pub grid: (usize, usize),
+    /// `[xmin, xmax, ymin, ymax]` (default: the arena).
+    pub extent: Option<[f64; 4]>,
+    /// The probe's team.
+    pub team: usize,
+    /// Actor channel or critic.
+    pub output: ArmOutput,
+    /// The probe's own heading and velocity.
+    pub state: ProbeState,
+    /// Seed of the observation noise (when the environment adds noise).
+    pub seed: u64,
+}
+
+/// The probes' observations over the grid, row-major, built in parallel (deterministic: each chunk of rows
+/// draws its noise from its own stream).
+pub fn probe_observations(env: &Env, ghost: &GhostWorld, map: &Map, spec: &ArmSpec) -> Vec<f32> {
+    let d = env.obs_len();
+    let centers = map.centers();
+    let mut obs = vec![0.0f32; centers.len() * d];
+    const CHUNK: usize = 256;
+    obs.par_chunks_mut(CHUNK * d)
+        .zip(centers.par_chunks(CHUNK))
+        .enumerate()
+        .for_each(|(k, (out, cs))| {
+            let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+            rng.set_stream(1000 + k as u64);
+            let mut scratch = Scratch::default();
+            for (row, c) in out.chunks_mut(d).zip(cs) {
+                let o = ghost.observer(*c, spec.team, spec.state);
+                ghost.observe(env, &o, &mut rng, &mut scratch, row);
+            }
+        });
+    obs
+}
+
+/// The ARM of `policy` over `snapshot` of `env`.
+pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) -> Result<Map> {
+    let hw = env.sim().arena().half_width();
+    let extent = spec.extent.unwrap_or([-hw, hw, -hw, hw]);
+    let mut map = Map {
+        values: Vec::new(),
+        nx: spec.grid.0,
+        ny: spec.grid.1,
+        extent,
+    };
+    let ghost = GhostWorld::new(env, snapshot, spec.team)?;
+    let obs = probe_observations(env, &ghost, &map, spec);
+    let rows = map.nx * map.ny;
+    let out = match spec.output {
+        ArmOutput::Channel(k) => {
+            let a = policy.act(&obs, rows)?;
+            let w = policy.actor.spec.output;
+            (0..rows).map(|r| a[r * w + k] as f64).collect()
+        }
+        ArmOutput::Critic => policy
+            .value(&obs, rows)?
+            .into_iter()
+            .map(|v| v as f64)
+            .collect(),
+    };
+    map.values = out;
+    Ok(map)
+}
+
+/// Spatial gradient magnitude of `map`: central differences per metre (one-sided at the edges).
+pub fn sgm(map: &Map) -> Map {
+    let (nx, ny) = (map.nx, map.ny);
+    let hx = (map.extent[1] - map.extent[0]) / nx as f64;
+    let hy = (map.extent[3] - map.extent[2]) / ny as f64;
+    let v = |ix: usize, iy: usize| map.values[iy * nx + ix];
+    let mut out = vec![0.0; nx * ny];
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let (a, b) = (ix.saturating_sub(1), (ix + 1).min(nx - 1));
+            let gx = if b > a {
+                (v(b, iy) - v(a, iy)) / ((b - a) as f64 * hx)
+            } else {
+                0.0
+            };
+            let (c, d) = (iy.saturating_sub(1), (iy + 1).min(ny - 1));
+            let gy = if d > c {
+                (v(ix, d) - v(ix, c)) / ((d - c) as f64 * hy)
+            } else {
+                0.0
+            };
+            out[iy * nx + ix] = (gx * gx + gy * gy).sqrt();
+        }
+    }
+    Map {
+        values: out,
+        nx,
+        ny,
+        extent: map.extent,
+    }
+}

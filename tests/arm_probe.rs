@@ -1,0 +1,233 @@
+//! Ghost probes are invisible and faithful; the ARM grid, SGM and Voronoi distances are right.
+mod common;
+
+use swarmlens::explain::arm::{sgm, Map};
+use swarmlens::explain::probe::{GhostWorld, ProbeState};
+use swarmlens::explain::voronoi::{boundary_distance, edges};
+use swarmlens::task::view::Observer;
+use swarmlens::task::{Env, Scratch};
+use swarmlens::world::Arena;
+
+fn run(world: &str, steps: usize) -> Env {
+    let w = common::shipped(world);
+    let mut env = Env::new(&w, 5).unwrap();
+    let mut rng = swarmlens::control::Random::new(5, 0);
+    for _ in 0..steps {
+        let acts: Vec<Vec<f32>> = (0..env.team_names().len())
+            .map(|t| {
+                let mut a = vec![0.0; 2 * env.members(t).len()];
+                rng.fill(&mut a);
+                a
+            })
+            .collect();
+        let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+        env.step(&refs).unwrap();
+    }
+    env
+}
+
+#[test]
+fn a_ghost_is_invisible_to_real_robots_and_touches_nothing() {
+    for world in ["pursuit_open.toml", "star_assembly.toml"] {
+        let mut env = run(world, 30);
+        let snap = env.snapshot();
+        let team = 0;
+        // the ghost sits right on top of a real robot
+        let target = env.members(team)[0];
+        let mut ghost = GhostWorld::new(&env, &snap, team).unwrap();
+        let p = snap.state.positions[target];
+        let g = ghost.sim.insert_ghost(p, ghost.radius);
+        assert_ne!(g, ghost.ghost);
+        assert_eq!(
+            ghost.sim.overlapping(p, ghost.radius),
+            vec![target],
+            "{world}: the shape query sees the real robot under the ghost"
+        );
+        // real observations are unchanged by the ghosts
+        let mut with = Vec::new();
+        let mut without = Vec::new();
+        for t in 0..env.team_names().len() {
+            env.observe(t, &mut without);
+            let scene = ghost.scene();
+            let mut rng: rand_chacha::ChaCha8Rng = rand::SeedableRng::seed_from_u64(0);
+            let mut s = Scratch::default();
+            with.clear();
+            let d = env.obs_len();
+            for &i in env.members(t) {
+                let mut row = vec![0.0; d];
+                env.observe_with(&scene, &scene.view.observer(i), &mut rng, &mut s, &mut row);
+                with.extend(row);
+            }
+            assert_eq!(with, without, "{world}: team {t} sees the ghost");
+        }
+        // stepping the clone with the ghosts inside a robot gives exactly the plain clone's trajectory
+        let mut plain = swarmlens::sim::Sim::from_state(env.world(), snap.state.clone()).unwrap();
+        let acts = vec![[0.3, -0.7]; plain.len()];
+        for _ in 0..20 {
+            plain.step(&acts).unwrap();
+            ghost.sim.step(&acts).unwrap();
+        }
+        assert_eq!(
+            plain.state(),
+            ghost.sim.state(),
+            "{world}: the ghost changed the physics"
+        );
+        assert_eq!(plain.contacts(), ghost.sim.contacts());
+    }
+}
+
+#[test]
+fn a_probe_on_a_removed_robot_with_its_state_sees_what_that_robot_saw() {
+    for world in [
+        "pursuit_open.toml",
+        "pursuit_walled.toml",
+        "star_assembly.toml",
+    ] {
+        let mut env = run(world, 40);
+        let snap = env.snapshot();
+        for t in 0..env.team_names().len() {
+            let mut real = Vec::new();
+            env.observe(t, &mut real);
+            let d = env.obs_len();
+            for (row, &i) in env.members(t).iter().enumerate().step_by(7) {
+                let reduced = snap.without(i, env.sim().arena());
+                let ghost = GhostWorld {
+                    snapshot: reduced,
+                    ..GhostWorld::new(&env, &snap, t).unwrap()
+                };
+                let o = Observer {
+                    pos: snap.state.positions[i],
+                    vel: snap.state.velocities[i],
+                    heading: snap.state.headings[i],
+                    team: t,
+                    exclude: None,
+                };
+                let mut out = vec![0.0; d];
+                let mut rng: rand_chacha::ChaCha8Rng = rand::SeedableRng::seed_from_u64(0);
+                ghost.observe(&env, &o, &mut rng, &mut Scratch::default(), &mut out);
+                assert_eq!(
+                    out,
+                    real[row * d..(row + 1) * d],
+                    "{world}: team {t} robot {i}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_probe_occupies_cells_for_itself_only() {
+    let env = run("star_assembly.toml", 0);
+    let snap = env.snapshot();
+    let ghost = GhostWorld::new(&env, &snap, 0).unwrap();
+    let swarmlens::task::Task::Assembly(a) = &snap.task else {
+        panic!()
+    };
+    // a probe on a free cell
+    let c = (0..a.shape().len()).find(|&c| !snap.occupied[c]).unwrap();
+    let p = a.shape().cells()[c];
+    let o = ghost.observer(
+        p,
+        0,
+        ProbeState::Fixed {
+            heading: 0.0,
+            velocity: [0.0, 0.0],
+        },
+    );
+    let mut out = vec![0.0; env.obs_len()];
+    let mut rng: rand_chacha::ChaCha8Rng = rand::SeedableRng::seed_from_u64(0);
+    ghost.observe(&env, &o, &mut rng, &mut Scratch::default(), &mut out);
+    let l = env.obs_layout(0);
+    let first = l.index("cell0.dx").unwrap();
+    // no listed free cell lies within the occupancy radius of the probe: it occupies them itself
+    let r_occ = a.occupancy_radius();
+    for k in 0..80 {
+        let (dx, dy) = (out[first + 2 * k] as f64, out[first + 2 * k + 1] as f64);
+        if dx != 0.0 || dy != 0.0 {
+            assert!(
+                dx.hypot(dy) > r_occ,
+                "cell {k} at {} is within r_occ {r_occ}",
+                dx.hypot(dy)
+            );
+        }
+    }
+    // ... while for the others nothing changed: the snapshot's occupancy still lists the cell as free
+    assert!(!ghost.snapshot.occupied[c]);
+}
+
+#[test]
+fn voronoi_boundary_distance_is_the_distance_to_the_nearest_bisector() {
+    let arena = Arena::Walled { half_width: 1.0 };
+    let preds = [[-0.5, 0.0], [0.5, 0.0]];
+    assert!((boundary_distance(arena, [-0.2, 0.3], &preds) - 0.2).abs() < 1e-12);
+    assert!((boundary_distance(arena, [0.35, -0.9], &preds) - 0.35).abs() < 1e-12);
+    // on the torus the minimum image counts: predators at x = -0.9 and 0.9 are 0.2 apart across the seam
+    let torus = Arena::Torus { size: 2.0 };
+    let preds = [[-0.9, 0.0], [0.9, 0.0]];
+    assert!((boundary_distance(torus, [0.95, 0.0], &preds) - 0.05).abs() < 1e-9);
+    // brute force: the distance to the nearest point that is equidistant to two predators
+    let preds = [[-0.4, 0.3], [0.5, -0.2], [0.1, 0.7]];
+    for p in [[0.0, 0.0], [0.3, 0.3], [-0.7, -0.6]] {
+        let d = boundary_distance(arena, p, &preds);
+        let mut best = f64::INFINITY;
+        for k in 0..20000 {
+            let ang = k as f64 * std::f64::consts::TAU / 20000.0;
+            for step in 1..400 {
+                let r = step as f64 * 0.005;
+                let q = [p[0] + r * ang.cos(), p[1] + r * ang.sin()];
+                let mut ds: Vec<f64> = preds
+                    .iter()
+                    .map(|a| (a[0] - q[0]).hypot(a[1] - q[1]))
+                    .collect();
+                let own = ds.iter().cloned().fold(f64::INFINITY, f64::min);
+                ds.sort_by(f64::total_cmp);
+                let nearest_p = preds
+                    .iter()
+                    .map(|a| (a[0] - p[0]).hypot(a[1] - p[1]))
+                    .fold(f64::INFINITY, f64::min);
+                let p_owner = preds
+                    .iter()
+                    .position(|a| (a[0] - p[0]).hypot(a[1] - p[1]) == nearest_p)
+                    .unwrap();
+                let q_owner = preds
+                    .iter()
+                    .position(|a| (a[0] - q[0]).hypot(a[1] - q[1]) == own)
+                    .unwrap();
+                if q_owner != p_owner {
+                    best = best.min(r);
+                    break;
+                }
+            }
+        }
+        assert!(
+            (d - best).abs() < 0.006,
+            "{p:?}: formula {d} vs search {best}"
+        );
+    }
+    let e = edges(arena, &[[-0.5, 0.0], [0.5, 0.0]]);
+    assert_eq!(e.len(), 1);
+    assert!(
+        e[0][0][0].abs() < 1e-12
+            && e[0][1][0].abs() < 1e-12
+            && (e[0][0][1] - e[0][1][1]).abs() > 1.99
+    );
+}
+
+#[test]
+fn sgm_of_a_linear_map_is_its_slope_per_metre() {
+    let nx = 50;
+    let map = Map {
+        values: (0..nx * nx)
+            .map(|k| 3.0 * ((k % nx) as f64 * 0.04))
+            .collect(),
+        nx,
+        ny: nx,
+        extent: [-1.0, 1.0, -1.0, 1.0],
+    };
+    let g = sgm(&map);
+    assert!(
+        g.values.iter().all(|v| (v - 3.0).abs() < 1e-9),
+        "{:?}",
+        &g.values[..5]
+    );
+}
