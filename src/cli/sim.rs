@@ -24,6 +24,9 @@ pub struct SimArgs {
     /// Controller for every team (zero, random) or per team (`prey=random,predator=zero`).
     #[arg(long, default_value = "random")]
     pub controller: String,
+    /// Model directory for the `policy` controller.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Output directory (created if needed).
     #[arg(long)]
     pub out: PathBuf,
@@ -35,7 +38,8 @@ pub fn run(a: &SimArgs) -> Result<()> {
     let seed = a.seed.unwrap_or(world.spec.seed);
     let spec = ControllerSpec::parse(&a.controller)?;
     let mut env = Env::new(&world, seed)?;
-    let mut ctls = control::build(&spec, &env, seed)?;
+    let model = a.model.as_ref().map(crate::policy::model::Model::load).transpose()?;
+    let mut ctls = super::controllers(&spec, &env, seed, model.as_ref())?;
     let n = env.sim().len();
     let dt = env.sim().physics().dt;
     let names = env.task().metric_names();

@@ -89,6 +89,18 @@ pub struct AssemblySpec {
     /// Desired spacing in m (default: computed from the shape and the number of robots).
     #[serde(default)]
     pub r_avoid: Option<f64>,
+    /// Weight of a potential-based shaping term (Ng et al. 1999) added to the reward,
+    /// `shaping_gamma * phi(s') - phi(s)` with `phi = -shaping * (distance outside the shape)`; 0 (the
+    /// default) is the paper's reward. Potential-based shaping leaves the optimal policies unchanged.
+    #[serde(default)]
+    pub shaping: f64,
+    /// Discount of the shaping term (the training discount).
+    #[serde(default = "default_shaping_gamma")]
+    pub shaping_gamma: f64,
+}
+
+fn default_shaping_gamma() -> f64 {
+    0.99
 }
 
 fn default_max_rotation() -> f64 {
@@ -372,6 +384,15 @@ impl Assembly {
             out[at + 2 * k] = (g[0] - o.pos[0]) as f32;
             out[at + 2 * k + 1] = (g[1] - o.pos[1]) as f32;
         }
+    }
+
+    /// The shaping potential of a robot at `p`: `-shaping` times its distance outside the shape (0 inside).
+    pub fn potential(&self, p: [f64; 2]) -> f64 {
+        if self.spec.shaping == 0.0 {
+            return 0.0;
+        }
+        let (_, d) = self.shape.nearest_cell(p);
+        -self.spec.shaping * (d - self.shape.inside_radius()).max(0.0)
     }
 
     /// The reward of observer `o` (0 or 1).

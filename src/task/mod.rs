@@ -172,6 +172,7 @@ pub struct Env {
     noise_rng: ChaCha8Rng,
     actions: Vec<[f64; 2]>,
     rewards: Vec<f64>,
+    potentials: Vec<f64>,
     scratch: Scratch,
 }
 
@@ -272,6 +273,7 @@ impl Env {
             noise_rng: ChaCha8Rng::seed_from_u64(seed),
             actions: vec![[0.0; 2]; n],
             rewards: vec![0.0; n],
+            potentials: vec![0.0; n],
             scratch: Scratch::default(),
         };
         env.reset(seed)?;
@@ -302,6 +304,9 @@ impl Env {
     fn refresh(&mut self) {
         if let Task::Assembly(a) = &mut self.task {
             a.update_occupancy(self.sim.positions());
+            for (phi, p) in self.potentials.iter_mut().zip(self.sim.positions()) {
+                *phi = a.potential(*p);
+            }
         }
     }
 
@@ -487,6 +492,7 @@ impl Env {
             }
         }
         let contacts = self.sim.step(&self.actions)?.clone();
+        let old_potentials = self.potentials.clone();
         self.refresh();
         self.rewards.fill(0.0);
         match &self.task {
@@ -506,6 +512,9 @@ impl Env {
                         a.occupied(),
                         &mut self.scratch.asm,
                     );
+                    if a.spec.shaping != 0.0 {
+                        self.rewards[i] += a.spec.shaping_gamma * self.potentials[i] - old_potentials[i];
+                    }
                 }
             }
             Task::Free => {}
