@@ -526,9 +526,9 @@ pub struct Validation {
 }
 
 /// Run both validations and write into `dir` (created if needed): `vicsek_order.csv`,
-/// `couzin_regimes.csv`, `couzin_series.csv` (`step,t,regime,polarisation,milling`), `validation.md`
-/// (the markdown tables), and the plots `vicsek_order.png` (mean and 95% band over runs) and
-/// `couzin_series.png`.
+/// `couzin_regimes.csv`, `couzin_series.csv` (`step,t,regime,polarisation,milling`, every 10th step),
+/// `validation.md` (the markdown tables), and the plots `vicsek_order.png` (mean and 95% band over runs)
+/// and `couzin_series.png`.
 pub fn write_validation(dir: &Path, v: &VicsekSettings, c: &CouzinSettings) -> Result<Validation> {
     use crate::plot::{line_plot, Legend, LinePlot, Series};
     crate::io::create_dir(dir)?;
@@ -548,7 +548,8 @@ pub fn write_validation(dir: &Path, v: &VicsekSettings, c: &CouzinSettings) -> R
     )?;
     let mut csv = String::from("step,t,regime,polarisation,milling\n");
     for (g, ser) in Regime::ALL.iter().zip(&series) {
-        for (k, (p, m)) in ser.iter().enumerate() {
+        // every 10th step (1 s at the paper's tau = 0.1 s) keeps the file small; the plot has every step
+        for (k, (p, m)) in ser.iter().enumerate().step_by(10) {
             let _ = writeln!(csv, "{k},{:.1},{},{p:.6},{m:.6}", k as f64 * c.dt, g.name());
         }
     }

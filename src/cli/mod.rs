@@ -58,6 +58,15 @@ pub enum Command {
     },
     /// Evaluate a model (or controllers) over episodes: metrics with 95% intervals.
     Eval(eval::EvalArgs),
+    /// Draw the learning curve of a training log.
+    Curve {
+        /// The training log (`DIR/log.csv`).
+        #[arg(long)]
+        log: PathBuf,
+        /// The PNG to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Measure throughput on world files (one JSON line per measurement).
     Bench(bench::BenchArgs),
 }
@@ -97,6 +106,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Sim(a) => sim::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Eval(a) => eval::run(&a),
+        Command::Curve { log, out } => crate::train::plot_log(&log, &out),
         Command::Train {
             config,
             out,

@@ -680,7 +680,7 @@ pub fn run(config: &Path, out: &Path, resume: bool) -> Result<()> {
         .map(|(k, v)| (k.to_string(), (*v).into()))
         .collect();
     tr.save_model(&out.join("model"), serde_json::Value::Object(fm))?;
-    Ok(())
+    plot_log(&log_path, &out.join("learning_curve.png"))
 }
 
 /// Write the latest checkpoint of the run in `out` as a model directory `dir` (no training).
@@ -691,4 +691,31 @@ pub fn export(config: &Path, out: &Path, dir: &Path) -> Result<()> {
         dir,
         serde_json::json!({"exported_from_checkpoint_at_episode": tr.counters.episode}),
     )
+}
+
+/// Draw the learning curve of a training log (`log.csv`): each team's mean return per agent and episode,
+/// smoothed over a window of 25 episodes, into `png`.
+pub fn plot_log(log_csv: &Path, png: &Path) -> Result<()> {
+    use crate::plot::{line_plot, LinePlot, Series};
+    let text = read_text(log_csv)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or_else(|| Error::input(log_csv, "csv", "header", "empty log"))?.split(',').collect();
+    let cols: Vec<(usize, String)> = header.iter().enumerate().filter_map(|(i, h)| h.strip_prefix("return_").map(|t| (i, t.to_string()))).collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+    if rows.is_empty() || cols.is_empty() {
+        return Err(Error::input(log_csv, "csv", "return_*", "no episodes or no return columns"));
+    }
+    let x: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    let mut plot = LinePlot::new("learning curve", "episode", "mean return per agent and episode (moving mean of 25)");
+    for (i, team) in cols {
+        let y: Vec<f64> = rows.iter().map(|r| r.get(i).copied().unwrap_or(f64::NAN)).collect();
+        let smooth: Vec<f64> = (0..y.len())
+            .map(|k| {
+                let w = &y[k.saturating_sub(24)..=k];
+                w.iter().sum::<f64>() / w.len() as f64
+            })
+            .collect();
+        plot.series.push(Series::new(team, x.clone(), smooth));
+    }
+    line_plot(png, &plot)
 }

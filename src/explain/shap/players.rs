@@ -68,17 +68,6 @@ impl Groups {
         &self.members
     }
 
-    /// The group of every feature, `inputs` long (after [`Groups::check_partition`]).
-    pub(super) fn group_of(&self, inputs: usize) -> Vec<usize> {
-        let mut g = vec![0; inputs];
-        for (k, m) in self.members.iter().enumerate() {
-            for &i in m {
-                g[i] = k;
-            }
-        }
-        g
-    }
-
     /// Check that the groups partition the features `0..inputs`.
     pub fn check_partition(&self, inputs: usize) -> Result<()> {
         let mut covered = vec![false; inputs];
