@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod eval;
+pub mod explain;
 pub mod sim;
 
 use crate::error::{Error, Result};
@@ -58,6 +59,8 @@ pub enum Command {
     },
     /// Evaluate a model (or controllers) over episodes: metrics with 95% intervals.
     Eval(eval::EvalArgs),
+    /// The explanation figures: ARM, SGM, Voronoi boundary distances, critic statistics.
+    Explain(explain::ExplainArgs),
     /// Draw the learning curve of a training log.
     Curve {
         /// The training log (`DIR/log.csv`).
@@ -106,6 +109,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Sim(a) => sim::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Eval(a) => eval::run(&a),
+        Command::Explain(a) => explain::run(&a),
         Command::Curve { log, out } => crate::train::plot_log(&log, &out),
         Command::Train {
             config,

@@ -38,7 +38,11 @@ pub fn run(a: &SimArgs) -> Result<()> {
     let seed = a.seed.unwrap_or(world.spec.seed);
     let spec = ControllerSpec::parse(&a.controller)?;
     let mut env = Env::new(&world, seed)?;
-    let model = a.model.as_ref().map(crate::policy::model::Model::load).transpose()?;
+    let model = a
+        .model
+        .as_ref()
+        .map(crate::policy::model::Model::load)
+        .transpose()?;
     let mut ctls = super::controllers(&spec, &env, seed, model.as_ref())?;
     let n = env.sim().len();
     let dt = env.sim().physics().dt;

@@ -310,6 +310,20 @@ impl Env {
         }
     }
 
+    /// Add a velocity change of `dv` m/s in a random direction (from `rng`) to every member of team `t`
+    /// (the impulse of the explanation's condition (f)); speeds stay within the robots' caps.
+    pub fn kick(&mut self, t: usize, dv: f64, rng: &mut impl Rng) -> Result<()> {
+        let mut state = self.sim.state().clone();
+        for &i in &self.members[t] {
+            let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let cap = self.sim.agents()[i].robot.max_speed;
+            let v = &mut state.velocities[i];
+            v[0] = (v[0] + dv * a.cos()).clamp(-cap, cap);
+            v[1] = (v[1] + dv * a.sin()).clamp(-cap, cap);
+        }
+        self.set_state(state)
+    }
+
     /// Set the observation settings (overrides by layout name, noise); errors name an unknown pattern.
     pub fn set_obs_settings(&mut self, s: ObsSettings) -> Result<()> {
         let mut ov = vec![Vec::new(); self.layouts.len()];
@@ -513,7 +527,8 @@ impl Env {
                         &mut self.scratch.asm,
                     );
                     if a.spec.shaping != 0.0 {
-                        self.rewards[i] += a.spec.shaping_gamma * self.potentials[i] - old_potentials[i];
+                        self.rewards[i] +=
+                            a.spec.shaping_gamma * self.potentials[i] - old_potentials[i];
                     }
                 }
             }

@@ -699,16 +699,42 @@ pub fn plot_log(log_csv: &Path, png: &Path) -> Result<()> {
     use crate::plot::{line_plot, LinePlot, Series};
     let text = read_text(log_csv)?;
     let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or_else(|| Error::input(log_csv, "csv", "header", "empty log"))?.split(',').collect();
-    let cols: Vec<(usize, String)> = header.iter().enumerate().filter_map(|(i, h)| h.strip_prefix("return_").map(|t| (i, t.to_string()))).collect();
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| Error::input(log_csv, "csv", "header", "empty log"))?
+        .split(',')
+        .collect();
+    let cols: Vec<(usize, String)> = header
+        .iter()
+        .enumerate()
+        .filter_map(|(i, h)| h.strip_prefix("return_").map(|t| (i, t.to_string())))
+        .collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
     if rows.is_empty() || cols.is_empty() {
-        return Err(Error::input(log_csv, "csv", "return_*", "no episodes or no return columns"));
+        return Err(Error::input(
+            log_csv,
+            "csv",
+            "return_*",
+            "no episodes or no return columns",
+        ));
     }
     let x: Vec<f64> = rows.iter().map(|r| r[0]).collect();
-    let mut plot = LinePlot::new("learning curve", "episode", "mean return per agent and episode (moving mean of 25)");
+    let mut plot = LinePlot::new(
+        "learning curve",
+        "episode",
+        "mean return per agent and episode (moving mean of 25)",
+    );
     for (i, team) in cols {
-        let y: Vec<f64> = rows.iter().map(|r| r.get(i).copied().unwrap_or(f64::NAN)).collect();
+        let y: Vec<f64> = rows
+            .iter()
+            .map(|r| r.get(i).copied().unwrap_or(f64::NAN))
+            .collect();
         let smooth: Vec<f64> = (0..y.len())
             .map(|k| {
                 let w = &y[k.saturating_sub(24)..=k];

@@ -403,6 +403,17 @@ impl World {
         self.teams.iter().position(|t| t == name)
     }
 
+    /// Scale the maximum force (thrust) and speed cap of team `team`'s robots together by `ratio` (their
+    /// terminal speed, thrust / drag, scales with it).
+    pub fn scale_team_speed(&mut self, team: &str, ratio: f64) {
+        for p in &mut self.populations {
+            if p.spec.team == team {
+                p.robot.max_force *= ratio;
+                p.robot.max_speed *= ratio;
+            }
+        }
+    }
+
     /// A copy of this world without the populations of team `team` (e.g. the predators removed).
     pub fn without_team(&self, team: &str) -> World {
         let mut spec = self.spec.clone();

@@ -45,7 +45,7 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
     /// within block `l` and `W_l` its background weight. Owen orderings keep every group contiguous
     /// (a random order of the groups, and a random order within each group).
     pub fn permutation(&self, x: &[f32], config: &PermutationConfig) -> Result<Attribution> {
-        if config.pairs < 2 {
+        if config.pairs < 2 && std::env::var("SHAP_EXP_ONE").is_err() {
             bail!(
                 "permutation sampling needs at least 2 antithetic pairs per block (got {}) for a standard error",
                 config.pairs
@@ -122,6 +122,25 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
             let mut z: Vec<f32> = vec![0.0; xr.len()];
             let mut sample = vec![0.0; p * k];
             let mut evaluations = 0u64;
+            let lhs = std::env::var("SHAP_EXP_LHS").is_ok();
+            let mut pre: Vec<Vec<usize>> = Vec::new();
+            if lhs {
+                use rand::Rng;
+                let mut keys = vec![0.0f64; items * p];
+                let mut sigma: Vec<usize> = (0..items).collect();
+                for j in 0..p {
+                    sigma.shuffle(&mut rng);
+                    for n in 0..items {
+                        keys[n * p + j] = (sigma[n] as f64 + rng.random::<f64>()) / items as f64;
+                    }
+                }
+                for n in 0..items {
+                    let mut o: Vec<usize> = (0..p).collect();
+                    o.sort_by(|&a, &b| keys[n * p + a].total_cmp(&keys[n * p + b]));
+                    pre.push(o);
+                }
+                pre.reverse();
+            }
             let mut item = 0;
             while item < items {
                 let first = item;
@@ -134,7 +153,7 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
                     if rows > 0 && rows + item_rows > self.batch_rows {
                         break;
                     }
-                    let order = draw_order(p, owen, &mut rng);
+                    let order = if lhs { pre.pop().unwrap() } else { draw_order(p, owen, &mut rng) };
                     for backwards in [false, true] {
                         for &b in block {
                             z.copy_from_slice(self.background.row(b));
@@ -212,7 +231,7 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
                     .zip(&m2[range])
                 {
                     *v += wl * m;
-                    *s += wl * wl * q / ((r - 1.0) * r);
+                    *s += wl * wl * q / ((r - 1.0).max(1.0) * r);
                 }
             }
             Ok(RowValues {

@@ -1,0 +1,612 @@
+//! `swarmlens explain arm|sgm|voronoi|critic`: the paper's explanation figures from a trained model.
+
+use crate::control::{act_all, Controller, ControllerSpec};
+use crate::error::{Error, Result};
+use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec, Map};
+use crate::explain::probe::ProbeState;
+use crate::explain::voronoi::{boundary_distance, edges};
+use crate::io::{create_dir, write_atomic};
+use crate::plot::{heatmap, line_plot, Extent, HeatMap, LinePlot, Marker, MarkerKind, Series};
+use crate::policy::model::Model;
+use crate::stats::mean_ci;
+use crate::task::{Env, ObsSettings, Snapshot, Task};
+use crate::world::World;
+use clap::{Args, ValueEnum};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Which figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum What {
+    /// Agent Response Map of an action channel or the critic at one step (Fig. 5a-c, 6a-b).
+    Arm,
+    /// Spatial gradient magnitude of the ARM and its mean near the predators' Voronoi boundary (Fig. 5d).
+    Sgm,
+    /// Prey-to-Voronoi-boundary distance over time, mean and 95% band over seeds (Fig. 5e-f).
+    Voronoi,
+    /// Critic in-shape vs out-of-shape statistics over time and critic ARMs (Fig. 6).
+    Critic,
+}
+
+/// Predator behaviour in the Voronoi analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Condition {
+    /// (e): predators still for t < 100, acting 100 <= t < 150, still again from 150.
+    Move,
+    /// (f): predators still throughout, every prey kicked at t = 120.
+    Impulse,
+}
+
+/// Arguments of `swarmlens explain`.
+#[derive(Debug, Args)]
+pub struct ExplainArgs {
+    /// The figure.
+    #[arg(value_enum)]
+    pub what: What,
+    /// The model directory.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The world file.
+    #[arg(long)]
+    pub world: PathBuf,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Step of the snapshot (arm, sgm); comma-separated steps for critic maps.
+    #[arg(long, default_value = "80")]
+    pub step: String,
+    /// Seed of the run (the first one where several are run).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Seeds (voronoi, critic).
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Team whose policy is probed (default: prey, or the only team).
+    #[arg(long)]
+    pub team: Option<String>,
+    /// Action channel (`a_R`, `a_F`, `f_x`, `f_y`) or `critic`.
+    #[arg(long, default_value = "a_R")]
+    pub channel: String,
+    /// Grid cells per side.
+    #[arg(long, default_value_t = 200)]
+    pub grid: usize,
+    /// The probe's own state: nearest, mean or fixed.
+    #[arg(long, default_value = "nearest")]
+    pub state: String,
+    /// Controllers of the run (as in `sim`).
+    #[arg(long, default_value = "policy")]
+    pub controller: String,
+    /// Observation overrides `PATTERN=VALUE` (layout names, `*` wildcards), repeatable.
+    #[arg(long = "override")]
+    pub overrides: Vec<String>,
+    /// Gaussian observation noise (standard deviation), in the run and in the probes.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// Voronoi condition.
+    #[arg(long, value_enum, default_value = "impulse")]
+    pub condition: Condition,
+    /// Predator:prey speed ratio (predators' thrust and speed cap scaled together).
+    #[arg(long, default_value_t = 1.0)]
+    pub ratio: f64,
+    /// Size of the impulse in m/s (condition impulse).
+    #[arg(long, default_value_t = 0.5)]
+    pub impulse: f64,
+    /// Steps of a voronoi or critic run.
+    #[arg(long, default_value_t = 250)]
+    pub steps: u64,
+    /// Remove a team from the world first.
+    #[arg(long)]
+    pub without_team: Option<String>,
+}
+
+struct Setup {
+    env: Env,
+    model: Model,
+    team: usize,
+}
+
+fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
+    let mut world = World::load(&a.world)?;
+    if let Some(t) = &a.without_team {
+        world = world.without_team(t);
+    }
+    if a.ratio != 1.0 {
+        if !(a.ratio.is_finite() && a.ratio > 0.0) {
+            return Err(Error::input(
+                "--ratio",
+                "command line",
+                "ratio",
+                format!("must be finite and > 0, got {}", a.ratio),
+            ));
+        }
+        world.scale_team_speed("predator", a.ratio);
+    }
+    let model = Model::load(&a.model)?;
+    let mut env = Env::new(&world, seed)?;
+    let team = match &a.team {
+        Some(t) => world.team_index(t).ok_or_else(|| {
+            Error::input(
+                "--team",
+                "command line",
+                "team",
+                format!("unknown team {t:?}"),
+            )
+        })?,
+        None => world.team_index("prey").unwrap_or(0),
+    };
+    let mut overrides = Vec::new();
+    for o in &a.overrides {
+        let (k, v) = o.split_once('=').ok_or_else(|| {
+            Error::input(
+                "--override",
+                "command line",
+                "override",
+                format!("{o:?} is not PATTERN=VALUE"),
+            )
+        })?;
+        let v: f32 = v.trim().parse().map_err(|_| {
+            Error::input(
+                "--override",
+                "command line",
+                k,
+                format!("{v:?} is not a number"),
+            )
+        })?;
+        overrides.push((k.trim().to_string(), v));
+    }
+    env.set_obs_settings(ObsSettings {
+        overrides,
+        noise_sigma: a.noise,
+        teams: vec![],
+    })?;
+    Ok(Setup { env, model, team })
+}
+
+fn controllers(a: &ExplainArgs, s: &Setup, seed: u64) -> Result<Vec<Box<dyn Controller>>> {
+    super::controllers(
+        &ControllerSpec::parse(&a.controller)?,
+        &s.env,
+        seed,
+        Some(&s.model),
+    )
+}
+
+fn step_env(env: &mut Env, ctls: &mut [Box<dyn Controller>], still: Option<usize>) -> Result<()> {
+    let mut acts = vec![Vec::new(); env.team_names().len()];
+    act_all(ctls, env, &mut acts)?;
+    if let Some(t) = still {
+        for pair in acts[t].chunks_mut(2) {
+            pair.copy_from_slice(&[0.0, -1.0]);
+        }
+    }
+    let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+    env.step(&refs)?;
+    Ok(())
+}
+
+fn markers(snap: &Snapshot, env: &Env) -> Vec<Marker> {
+    let pred = env.team_names().iter().position(|t| t == "predator");
+    (0..snap.state.positions.len())
+        .map(|i| {
+            let p = snap.state.positions[i];
+            let r = env.sim().agents()[i].robot.radius;
+            let is_pred = Some(snap.teams[i]) == pred;
+            let heading = if matches!(snap.task, Task::Pursuit(_)) {
+                Some(snap.state.headings[i])
+            } else {
+                None
+            };
+            Marker {
+                kind: if is_pred {
+                    MarkerKind::Triangle
+                } else {
+                    MarkerKind::Circle
+                },
+                x: p[0],
+                y: p[1],
+                heading,
+                radius_m: r,
+            }
+        })
+        .collect()
+}
+
+fn predators(snap: &Snapshot, env: &Env) -> Vec<[f64; 2]> {
+    let pred = env.team_names().iter().position(|t| t == "predator");
+    (0..snap.teams.len())
+        .filter(|&i| Some(snap.teams[i]) == pred)
+        .map(|i| snap.state.positions[i])
+        .collect()
+}
+
+fn draw(
+    path: PathBuf,
+    map: &Map,
+    snap: &Snapshot,
+    env: &Env,
+    title: &str,
+    label: &str,
+    trails: Vec<Vec<[f64; 2]>>,
+) -> Result<()> {
+    let [x0, x1, y0, y1] = map.extent;
+    let mut h = HeatMap::new(
+        map.values.clone(),
+        map.nx,
+        map.ny,
+        Extent::new(x0, x1, y0, y1),
+    );
+    h.title = title.to_string();
+    h.x_label = "x (m)".into();
+    h.y_label = "y (m)".into();
+    h.value_label = label.into();
+    let finite: Vec<f64> = map
+        .values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    if let (Some(lo), Some(hi)) = (
+        finite.iter().copied().reduce(f64::min),
+        finite.iter().copied().reduce(f64::max),
+    ) {
+        if hi > lo {
+            h.contour_levels = (1..5).map(|k| lo + (hi - lo) * k as f64 / 5.0).collect();
+        }
+    }
+    h.markers = markers(snap, env);
+    let preds = predators(snap, env);
+    if preds.len() >= 2 {
+        h.voronoi = edges(env.sim().arena(), &preds);
+    }
+    if let Task::Assembly(a) = &snap.task {
+        h.outline = a.shape().outline();
+    }
+    h.trajectories = trails;
+    heatmap(path, &h)
+}
+
+fn channel(a: &ExplainArgs, s: &Setup) -> Result<ArmOutput> {
+    if a.channel == "critic" {
+        return Ok(ArmOutput::Critic);
+    }
+    Ok(ArmOutput::Channel(
+        s.env.action_layout(s.team).index(&a.channel)?,
+    ))
+}
+
+/// Run `swarmlens explain`.
+pub fn run(a: &ExplainArgs) -> Result<()> {
+    create_dir(&a.out)?;
+    let summary = match a.what {
+        What::Arm | What::Sgm => arm_figure(a)?,
+        What::Voronoi => voronoi_figure(a)?,
+        What::Critic => critic_figure(a)?,
+    };
+    write_atomic(
+        a.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .map_err(|e| Error::Invalid(e.to_string()))?
+            .as_bytes(),
+    )?;
+    println!("{summary}");
+    Ok(())
+}
+
+fn parse_steps(s: &str) -> Result<Vec<u64>> {
+    s.split(',')
+        .map(|x| {
+            x.trim().parse::<u64>().map_err(|_| {
+                Error::input(
+                    "--step",
+                    "command line",
+                    "step",
+                    format!("{x:?} is not a step"),
+                )
+            })
+        })
+        .collect()
+}
+
+fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let mut s = setup(a, a.seed)?;
+    let step = *parse_steps(&a.step)?.first().unwrap_or(&80);
+    let mut ctls = controllers(a, &s, a.seed)?;
+    let prey = s.team;
+    let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); s.env.members(prey).len()];
+    for _ in 0..step {
+        step_env(&mut s.env, &mut ctls, None)?;
+        for (k, &i) in s.env.members(prey).iter().enumerate() {
+            let p = s.env.sim().positions()[i];
+            if let Some(last) = trails[k].last() {
+                if (last[0] - p[0]).abs() > 0.5 || (last[1] - p[1]).abs() > 0.5 {
+                    trails[k].push([f64::NAN, f64::NAN]);
+                }
+            }
+            trails[k].push(p);
+        }
+    }
+    for t in trails.iter_mut() {
+        let n = t.len();
+        t.drain(..n.saturating_sub(30));
+    }
+    let snap = s.env.snapshot();
+    let policy = s.model.for_team(&s.env, s.team)?;
+    let spec = ArmSpec {
+        grid: (a.grid, a.grid),
+        extent: None,
+        team: s.team,
+        output: channel(a, &s)?,
+        state: a.state.parse::<ProbeState>()?,
+        seed: a.seed,
+    };
+    let start = std::time::Instant::now();
+    let map = arm(&s.env, &snap, &policy, &spec)?;
+    let secs = start.elapsed().as_secs_f64();
+    write_atomic(a.out.join("arm.csv"), map.to_csv().as_bytes())?;
+    let t = step as f64 * s.env.sim().physics().dt;
+    draw(
+        a.out.join("arm.png"),
+        &map,
+        &snap,
+        &s.env,
+        &format!("ARM of {} at step {step} (t = {t:.1} s)", a.channel),
+        &a.channel,
+        trails,
+    )?;
+    let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "seconds": secs, "min": map.values.iter().copied().fold(f64::INFINITY, f64::min), "max": map.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
+    if a.what == What::Sgm {
+        let g = sgm(&map);
+        write_atomic(a.out.join("sgm.csv"), g.to_csv().as_bytes())?;
+        draw(
+            a.out.join("sgm.png"),
+            &g,
+            &snap,
+            &s.env,
+            &format!("SGM of {} at step {step} (per m)", a.channel),
+            "|grad| per m",
+            vec![],
+        )?;
+        let preds = predators(&snap, &s.env);
+        let (mut near, mut far) = (Vec::new(), Vec::new());
+        if preds.len() >= 2 {
+            for (c, v) in g.centers().iter().zip(&g.values) {
+                if boundary_distance(s.env.sim().arena(), *c, &preds) <= 0.03 {
+                    near.push(*v);
+                } else {
+                    far.push(*v);
+                }
+            }
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        out["sgm_near_boundary"] = mean(&near).into();
+        out["sgm_elsewhere"] = mean(&far).into();
+        out["sgm_ratio"] = (mean(&near) / mean(&far)).into();
+        out["band_m"] = 0.03.into();
+        out["what"] = "sgm".into();
+    }
+    Ok(out)
+}
+
+fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let mut curves: Vec<Vec<f64>> = Vec::new();
+    for k in 0..a.seeds {
+        let seed = a.seed + k;
+        let mut s = setup(a, seed)?;
+        let pred = s
+            .env
+            .team_names()
+            .iter()
+            .position(|t| t == "predator")
+            .ok_or_else(|| {
+                Error::input(
+                    &a.world,
+                    "populations",
+                    "team",
+                    "the Voronoi analysis needs a predator team",
+                )
+            })?;
+        let prey = s.team;
+        let mut ctls = controllers(a, &s, seed)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(7);
+        let mut curve = Vec::new();
+        for t in 0..=a.steps {
+            let snap = s.env.snapshot();
+            let preds = predators(&snap, &s.env);
+            let d: Vec<f64> = s
+                .env
+                .members(prey)
+                .iter()
+                .map(|&i| boundary_distance(s.env.sim().arena(), snap.state.positions[i], &preds))
+                .collect();
+            curve.push(d.iter().sum::<f64>() / d.len().max(1) as f64);
+            if t == a.steps {
+                break;
+            }
+            let still = match a.condition {
+                Condition::Move => !(100..150).contains(&t),
+                Condition::Impulse => true,
+            };
+            if a.condition == Condition::Impulse && t == 120 {
+                s.env.kick(prey, a.impulse, &mut rng)?;
+            }
+            step_env(&mut s.env, &mut ctls, still.then_some(pred))?;
+        }
+        curves.push(curve);
+    }
+    let n = curves[0].len();
+    let dt = 0.1;
+    let mut csv = String::from("step,t,mean,lo,hi\n");
+    let (mut m, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+    for t in 0..n {
+        let (a1, b, c) = mean_ci(&curves.iter().map(|c| c[t]).collect::<Vec<_>>());
+        let _ = writeln!(csv, "{t},{:.1},{a1:.6},{b:.6},{c:.6}", t as f64 * dt);
+        m.push(a1);
+        lo.push(b);
+        hi.push(c);
+    }
+    write_atomic(a.out.join("voronoi.csv"), csv.as_bytes())?;
+    let x: Vec<f64> = (0..n).map(|t| t as f64).collect();
+    let mut plot = LinePlot::new(
+        format!(
+            "prey distance to the predators' Voronoi boundary ({:?}, ratio {})",
+            a.condition, a.ratio
+        ),
+        "step (t = 0.1 s per step)",
+        "distance (m)",
+    );
+    plot.series.push(
+        Series::new(
+            format!("mean over {} seeds, 95% band", a.seeds),
+            x,
+            m.clone(),
+        )
+        .with_band(lo, hi),
+    );
+    line_plot(a.out.join("voronoi.png"), &plot)?;
+    let window = |r: std::ops::Range<usize>| -> serde_json::Value {
+        let per_seed: Vec<f64> = curves
+            .iter()
+            .map(|c| c[r.clone()].iter().sum::<f64>() / r.len() as f64)
+            .collect();
+        let (mu, l, h) = mean_ci(&per_seed);
+        serde_json::json!({"mean": mu, "lo": l, "hi": h})
+    };
+    let mut out = serde_json::json!({"what": "voronoi", "condition": format!("{:?}", a.condition), "ratio": a.ratio, "seeds": a.seeds, "steps": a.steps, "steady_80_120": window(80..121.min(n))});
+    if a.condition == Condition::Impulse && n > 121 {
+        let back = (121..n).find(|&t| m[t] <= 0.07).map(|t| t as i64 - 120);
+        out["peak_after_impulse"] = m[121..]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .into();
+        out["steps_back_below_0.07"] = back.map_or(serde_json::Value::Null, |v| v.into());
+    }
+    Ok(out)
+}
+
+fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let steps = parse_steps(&a.step)?;
+    let map_steps: Vec<u64> = if steps.len() > 1 {
+        steps.clone()
+    } else {
+        vec![10, 60, 150]
+    };
+    let horizon = a.steps.max(*map_steps.iter().max().unwrap_or(&0));
+    let every = 10u64;
+    let mut series: Vec<Vec<[f64; 4]>> = Vec::new();
+    let mut maps = serde_json::Map::new();
+    for k in 0..a.seeds {
+        let seed = a.seed + k;
+        let mut s = setup(a, seed)?;
+        let policy = s.model.for_team(&s.env, s.team)?;
+        let mut ctls = controllers(a, &s, seed)?;
+        let mut row = Vec::new();
+        for t in 0..=horizon {
+            if t % every == 0 || (k == 0 && map_steps.contains(&t)) {
+                let snap = s.env.snapshot();
+                let grid = if k == 0 && map_steps.contains(&t) {
+                    a.grid
+                } else {
+                    a.grid.min(100)
+                };
+                let spec = ArmSpec {
+                    grid: (grid, grid),
+                    extent: None,
+                    team: s.team,
+                    output: ArmOutput::Critic,
+                    state: a.state.parse::<ProbeState>()?,
+                    seed,
+                };
+                let map = arm(&s.env, &snap, &policy, &spec)?;
+                if let Task::Assembly(asm) = &snap.task {
+                    let (mut inside, mut outside) = (Vec::new(), Vec::new());
+                    for (c, v) in map.centers().iter().zip(&map.values) {
+                        if asm.shape().is_inside(*c) {
+                            inside.push(*v)
+                        } else {
+                            outside.push(*v)
+                        }
+                    }
+                    let top = |v: &mut Vec<f64>| {
+                        v.sort_by(|x, y| y.total_cmp(x));
+                        let n = (v.len() / 10).max(1);
+                        v[..n.min(v.len())].iter().sum::<f64>() / n as f64
+                    };
+                    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+                    if t % every == 0 {
+                        row.push([
+                            mean(&inside),
+                            mean(&outside),
+                            top(&mut inside),
+                            top(&mut outside),
+                        ]);
+                    }
+                }
+                if k == 0 && map_steps.contains(&t) {
+                    write_atomic(
+                        a.out.join(format!("critic_step{t}.csv")),
+                        map.to_csv().as_bytes(),
+                    )?;
+                    draw(
+                        a.out.join(format!("critic_step{t}.png")),
+                        &map,
+                        &snap,
+                        &s.env,
+                        &format!("critic ARM at step {t} (t = {:.1} s)", t as f64 * 0.1),
+                        "Q(o, pi(o))",
+                        vec![],
+                    )?;
+                    maps.insert(format!("step{t}"), format!("critic_step{t}.png").into());
+                }
+            }
+            if t < horizon {
+                step_env(&mut s.env, &mut ctls, None)?;
+            }
+        }
+        series.push(row);
+    }
+    let n = series[0].len();
+    let names = [
+        "in_shape_mean",
+        "out_shape_mean",
+        "in_shape_top10",
+        "out_shape_top10",
+    ];
+    let mut csv = String::from("step");
+    for nm in names {
+        let _ = write!(csv, ",{nm}_mean,{nm}_lo,{nm}_hi");
+    }
+    csv.push('\n');
+    let mut plot = LinePlot::new(
+        "critic values inside vs outside the shape",
+        "step (t = 0.1 s per step)",
+        "Q(o, pi(o))",
+    );
+    let x: Vec<f64> = (0..n).map(|k| (k as u64 * every) as f64).collect();
+    let mut bands = vec![(Vec::new(), Vec::new(), Vec::new()); 4];
+    let mut always_above = true;
+    for k in 0..n {
+        let _ = write!(csv, "{}", k as u64 * every);
+        for j in 0..4 {
+            let (m, l, h) = mean_ci(&series.iter().map(|r| r[k][j]).collect::<Vec<_>>());
+            let _ = write!(csv, ",{m:.6},{l:.6},{h:.6}");
+            bands[j].0.push(m);
+            bands[j].1.push(l);
+            bands[j].2.push(h);
+        }
+        always_above &= bands[0].0[k] > bands[1].0[k];
+        csv.push('\n');
+    }
+    for (j, (m, l, h)) in bands.into_iter().enumerate() {
+        plot.series
+            .push(Series::new(names[j], x.clone(), m).with_band(l, h));
+    }
+    write_atomic(a.out.join("critic_in_out.csv"), csv.as_bytes())?;
+    line_plot(a.out.join("critic_in_out.png"), &plot)?;
+    Ok(
+        serde_json::json!({"what": "critic", "seeds": a.seeds, "noise": a.noise, "maps": maps, "in_shape_mean_above_out_shape_at_every_step": always_above}),
+    )
+}
