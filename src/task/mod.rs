@@ -519,16 +519,20 @@ impl Env {
                     headings: self.sim.headings(),
                     teams: &self.teams,
                 };
-                for i in 0..self.teams.len() {
-                    self.rewards[i] = a.reward(
+                for (i, (r, (phi, old))) in self
+                    .rewards
+                    .iter_mut()
+                    .zip(self.potentials.iter().zip(&old_potentials))
+                    .enumerate()
+                {
+                    *r = a.reward(
                         &view,
                         &view.observer(i),
                         a.occupied(),
                         &mut self.scratch.asm,
                     );
                     if a.spec.shaping != 0.0 {
-                        self.rewards[i] +=
-                            a.spec.shaping_gamma * self.potentials[i] - old_potentials[i];
+                        *r += a.spec.shaping_gamma * phi - old;
                     }
                 }
             }
