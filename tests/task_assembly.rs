@@ -23,6 +23,8 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         delta: 0.05,
         occupancy_factor,
         r_avoid: Some(0.2),
+        shaping: 0.0,
+        shaping_gamma: 0.99,
     }
 }
 
@@ -261,4 +263,49 @@ fn randomised_shapes_always_stay_inside_the_arena() {
         names.insert(a.shape().name().to_string());
     }
     assert_eq!(names.len(), 3, "every training shape is drawn: {names:?}");
+}
+
+#[test]
+fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
+    let mut sp = spec(0.5);
+    sp.shaping = 2.0;
+    let a = Assembly::new(sp, &common::root().join("tests/data/x.toml"), 1, 2.0).unwrap();
+    assert_eq!(a.potential([0.05, 0.05]), 0.0, "no shaping inside");
+    // 1.0 m right of the edge cell centre (0.45, 0.05): 1.0 - 0.0707 outside the inside radius
+    let phi = a.potential([1.45, 0.05]);
+    assert!(
+        (phi + 2.0 * (1.0 - 0.1f64 / 2.0f64.sqrt())).abs() < 1e-9,
+        "{phi}"
+    );
+    // in an environment: a robot driven towards the shape earns the shaping term, away from it pays it
+    let w = common::world(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 2.0
+        [[population]]
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = { kind = "uniform", min = [1.5, 0.0], max = [1.5, 0.0] }
+        [task]
+        kind = "assembly"
+        shape = "data/shapes/square.toml"
+        r_avoid = 0.2
+        shaping = 1.0
+        shaping_gamma = 1.0
+        "#,
+    );
+    for (push, sign) in [(-1.0f32, 1.0), (1.0, -1.0)] {
+        let mut env = swarmlens::task::Env::new(&w, 0).unwrap();
+        let x0 = env.sim().positions()[0][0];
+        let r = env.step(&[&[push, 0.0]]).unwrap().rewards[0][0] as f64;
+        let x1 = env.sim().positions()[0][0];
+        assert!(
+            (r - sign * (x1 - x0).abs()).abs() < 1e-4 && r * sign > 0.005,
+            "push {push}: reward {r}, moved {}",
+            x1 - x0
+        );
+    }
 }

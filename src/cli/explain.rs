@@ -4,9 +4,10 @@ use crate::control::{act_all, Controller, ControllerSpec};
 use crate::error::{Error, Result};
 use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec, Map};
 use crate::explain::probe::ProbeState;
+use crate::explain::report::{in_out_stats, markers};
 use crate::explain::voronoi::{boundary_distance, edges};
 use crate::io::{create_dir, write_atomic};
-use crate::plot::{heatmap, line_plot, Extent, HeatMap, LinePlot, Marker, MarkerKind, Series};
+use crate::plot::{heatmap, line_plot, Extent, HeatMap, LinePlot, Series};
 use crate::policy::model::Model;
 use crate::stats::mean_ci;
 use crate::task::{Env, ObsSettings, Snapshot, Task};
@@ -184,33 +185,6 @@ fn step_env(env: &mut Env, ctls: &mut [Box<dyn Controller>], still: Option<usize
     let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
     env.step(&refs)?;
     Ok(())
-}
-
-fn markers(snap: &Snapshot, env: &Env) -> Vec<Marker> {
-    let pred = env.team_names().iter().position(|t| t == "predator");
-    (0..snap.state.positions.len())
-        .map(|i| {
-            let p = snap.state.positions[i];
-            let r = env.sim().agents()[i].robot.radius;
-            let is_pred = Some(snap.teams[i]) == pred;
-            let heading = if matches!(snap.task, Task::Pursuit(_)) {
-                Some(snap.state.headings[i])
-            } else {
-                None
-            };
-            Marker {
-                kind: if is_pred {
-                    MarkerKind::Triangle
-                } else {
-                    MarkerKind::Circle
-                },
-                x: p[0],
-                y: p[1],
-                heading,
-                radius_m: r,
-            }
-        })
-        .collect()
 }
 
 fn predators(snap: &Snapshot, env: &Env) -> Vec<[f64; 2]> {
@@ -521,28 +495,9 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
                     seed,
                 };
                 let map = arm(&s.env, &snap, &policy, &spec)?;
-                if let Task::Assembly(asm) = &snap.task {
-                    let (mut inside, mut outside) = (Vec::new(), Vec::new());
-                    for (c, v) in map.centers().iter().zip(&map.values) {
-                        if asm.shape().is_inside(*c) {
-                            inside.push(*v)
-                        } else {
-                            outside.push(*v)
-                        }
-                    }
-                    let top = |v: &mut Vec<f64>| {
-                        v.sort_by(|x, y| y.total_cmp(x));
-                        let n = (v.len() / 10).max(1);
-                        v[..n.min(v.len())].iter().sum::<f64>() / n as f64
-                    };
-                    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-                    if t % every == 0 {
-                        row.push([
-                            mean(&inside),
-                            mean(&outside),
-                            top(&mut inside),
-                            top(&mut outside),
-                        ]);
+                if t % every == 0 {
+                    if let Some(st) = in_out_stats(&map, &snap) {
+                        row.push(st);
                     }
                 }
                 if k == 0 && map_steps.contains(&t) {

@@ -5,4 +5,5 @@
 
 pub mod arm;
 pub mod probe;
+pub mod report;
 pub mod voronoi;

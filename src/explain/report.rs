@@ -1,0 +1,245 @@
+//! Short reports of one run of a shipped model, used by the examples (`cargo run --release --example
+//! star_assembly`, …): critic or actor ARMs at a few steps, statistics over time, an animated GIF and a
+//! summary, written into one folder.
+
+use super::arm::{arm, ArmOutput, ArmSpec, Map};
+use super::probe::ProbeState;
+use crate::control::Controller;
+use crate::error::{Error, Result};
+use crate::io::{create_dir, write_atomic};
+use crate::plot::{
+    heatmap, line_plot, Extent, Frame, GifWriter, HeatMap, LinePlot, Marker, MarkerKind, Series,
+};
+use crate::policy::model::{Model, PolicyController};
+use crate::task::{Env, Snapshot, Task};
+use crate::world::World;
+use std::path::Path;
+
+/// Mean and top-10% mean of a critic map inside and outside the target shape:
+/// `[in_mean, out_mean, in_top10, out_top10]`.
+pub fn in_out_stats(map: &Map, snap: &Snapshot) -> Option<[f64; 4]> {
+    let Task::Assembly(a) = &snap.task else {
+        return None;
+    };
+    let (mut inside, mut outside) = (Vec::new(), Vec::new());
+    for (c, v) in map.centers().iter().zip(&map.values) {
+        if a.shape().is_inside(*c) {
+            inside.push(*v)
+        } else {
+            outside.push(*v)
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let top = |v: &mut Vec<f64>| {
+        v.sort_by(|x, y| y.total_cmp(x));
+        let n = (v.len() / 10).max(1).min(v.len().max(1));
+        v.iter().take(n).sum::<f64>() / n as f64
+    };
+    Some([
+        mean(&inside),
+        mean(&outside),
+        top(&mut inside),
+        top(&mut outside),
+    ])
+}
+
+/// The agents of a snapshot as plot markers (predators as triangles; headings for unicycles).
+pub fn markers(snap: &Snapshot, env: &Env) -> Vec<Marker> {
+    let pred = env.team_names().iter().position(|t| t == "predator");
+    (0..snap.state.positions.len())
+        .map(|i| {
+            let p = snap.state.positions[i];
+            let heading = if matches!(snap.task, Task::Pursuit(_)) {
+                Some(snap.state.headings[i])
+            } else {
+                None
+            };
+            Marker {
+                kind: if Some(snap.teams[i]) == pred {
+                    MarkerKind::Triangle
+                } else {
+                    MarkerKind::Circle
+                },
+                x: p[0],
+                y: p[1],
+                heading,
+                radius_m: env.sim().agents()[i].robot.radius,
+            }
+        })
+        .collect()
+}
+
+/// Run `model` in `world` for `steps` steps from `seed`, writing into `out`: ARMs (`output` of team `team`)
+/// at `map_steps`, `stats.png`/`stats.csv` (assembly: critic in/out-shape statistics every 10 steps;
+/// pursuit: the task metrics), `run.gif`, `summary.json`. Returns the summary.
+#[allow(clippy::too_many_arguments)]
+pub fn run_report(
+    world: &Path,
+    model: &Path,
+    out: &Path,
+    seed: u64,
+    steps: u64,
+    map_steps: &[u64],
+    team: &str,
+    output: &str,
+) -> Result<serde_json::Value> {
+    let start = std::time::Instant::now();
+    let world = World::load(world)?;
+    let model = Model::load(model)?;
+    let mut env = Env::new(&world, seed)?;
+    let team = world
+        .team_index(team)
+        .ok_or_else(|| Error::Invalid(format!("{}: no team {team:?}", world.file.display())))?;
+    let mut ctls: Vec<PolicyController> = (0..world.teams.len())
+        .map(|t| model.for_team(&env, t).map(PolicyController::new))
+        .collect::<Result<_>>()?;
+    let policy = model.for_team(&env, team)?;
+    let out_kind = if output == "critic" {
+        ArmOutput::Critic
+    } else {
+        ArmOutput::Channel(env.action_layout(team).index(output)?)
+    };
+    create_dir(out)?;
+    let hw = env.sim().arena().half_width();
+    let extent = Extent::new(-hw, hw, -hw, hw);
+    let mut gif = GifWriter::create(out.join("run.gif"), extent, (480, 480), 80)?;
+    let names = env.task().metric_names();
+    let mut stats: Vec<(u64, Vec<f64>)> = Vec::new();
+    let mut maps = Vec::new();
+    let mut acts = vec![Vec::new(); world.teams.len()];
+    for t in 0..=steps {
+        let snap = env.snapshot();
+        if t % 2 == 0 {
+            let outline = match &snap.task {
+                Task::Assembly(a) => a.shape().outline(),
+                _ => Vec::new(),
+            };
+            gif.push(&Frame {
+                caption: format!("step {t} (t = {:.1} s)", t as f64 * 0.1),
+                markers: markers(&snap, &env),
+                outline,
+            })?;
+        }
+        let is_map = map_steps.contains(&t);
+        if is_map || (t % 10 == 0 && matches!(snap.task, Task::Assembly(_))) {
+            let grid = if is_map { 200 } else { 80 };
+            let spec = ArmSpec {
+                grid: (grid, grid),
+                extent: None,
+                team,
+                output: out_kind,
+                state: ProbeState::Nearest,
+                seed,
+            };
+            let map = arm(&env, &snap, &policy, &spec)?;
+            if t % 10 == 0 {
+                if let Some(s) = in_out_stats(&map, &snap) {
+                    stats.push((t, s.to_vec()));
+                }
+            }
+            if is_map {
+                let mut h = HeatMap::new(map.values.clone(), map.nx, map.ny, extent);
+                h.title = format!("{output} ARM at step {t} (t = {:.1} s)", t as f64 * 0.1);
+                h.x_label = "x (m)".into();
+                h.y_label = "y (m)".into();
+                h.value_label = output.into();
+                h.markers = markers(&snap, &env);
+                if let Task::Assembly(a) = &snap.task {
+                    h.outline = a.shape().outline();
+                }
+                let name = format!("arm_{output}_step{t}.png");
+                heatmap(out.join(&name), &h)?;
+                write_atomic(
+                    out.join(format!("arm_{output}_step{t}.csv")),
+                    map.to_csv().as_bytes(),
+                )?;
+                maps.push(name);
+            }
+        }
+        if matches!(snap.task, Task::Pursuit(_)) {
+            stats.push((t, env.metrics()));
+        }
+        if t == steps {
+            break;
+        }
+        for (k, c) in ctls.iter_mut().enumerate() {
+            acts[k].resize(2 * env.members(k).len(), 0.0);
+            c.act(&mut env, k, &mut acts[k])?;
+        }
+        let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+        env.step(&refs)?;
+    }
+    gif.finish()?;
+    let labels: Vec<String> = if matches!(env.task(), Task::Assembly(_)) {
+        [
+            "critic in-shape mean",
+            "critic out-of-shape mean",
+            "critic in-shape top 10%",
+            "critic out-of-shape top 10%",
+        ]
+        .map(String::from)
+        .to_vec()
+    } else {
+        names.iter().map(|s| s.to_string()).collect()
+    };
+    let mut csv = format!("step,{}\n", labels.join(","));
+    for (t, v) in &stats {
+        csv.push_str(&format!(
+            "{t},{}\n",
+            v.iter()
+                .map(|x| format!("{x:.6}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        ));
+    }
+    write_atomic(out.join("stats.csv"), csv.as_bytes())?;
+    let mut plot = LinePlot::new(
+        if matches!(env.task(), Task::Assembly(_)) {
+            "critic inside vs outside the shape"
+        } else {
+            "collective metrics"
+        },
+        "step (t = 0.1 s per step)",
+        "value",
+    );
+    let x: Vec<f64> = stats.iter().map(|(t, _)| *t as f64).collect();
+    for (j, l) in labels.iter().enumerate() {
+        if matches!(env.task(), Task::Pursuit(_))
+            && !matches!(
+                l.as_str(),
+                "polarisation" | "milling" | "nearest_prey_distance" | "dispersion"
+            )
+        {
+            continue;
+        }
+        plot.series.push(Series::new(
+            l.clone(),
+            x.clone(),
+            stats.iter().map(|(_, v)| v[j]).collect(),
+        ));
+    }
+    line_plot(out.join("stats.png"), &plot)?;
+    let final_metrics: serde_json::Map<String, serde_json::Value> = names
+        .iter()
+        .zip(env.metrics())
+        .map(|(k, v)| (k.to_string(), v.into()))
+        .collect();
+    let summary = serde_json::json!({
+        "world": world.file.display().to_string(),
+        "model": model.dir.display().to_string(),
+        "seed": seed,
+        "steps": steps,
+        "final_metrics": final_metrics,
+        "maps": maps,
+        "stats": "stats.png",
+        "gif": "run.gif",
+        "seconds": start.elapsed().as_secs_f64(),
+    });
+    write_atomic(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .map_err(|e| Error::Invalid(e.to_string()))?
+            .as_bytes(),
+    )?;
+    Ok(summary)
+}
