@@ -67,12 +67,15 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if what == "train" {
         return bench_train(a);
     }
+    if what == "arm" || what == "critic-arm" {
+        return bench_arm(what);
+    }
     if !matches!(what, "sim" | "env") {
         return Err(Error::input(
             "--what",
             "command line",
             "what",
-            format!("unknown measurement {what:?} (known: sim, env, train)"),
+            format!("unknown measurement {what:?} (known: sim, env, train, arm, critic-arm)"),
         ));
     }
     for w in &worlds {
@@ -235,5 +238,69 @@ fn bench_train(a: &BenchArgs) -> Result<()> {
             })
         );
     }
+    Ok(())
+}
+
+/// Time a 200 x 200 ARM (probe observations and the batched forward pass): `arm` is the prey's a_R in the
+/// 53-robot pursuit world with `models/pursuit_open`, `critic-arm` the critic in the 30-robot star world with
+/// `models/assembly`, each at step 80 of a policy run.
+fn bench_arm(what: &str) -> Result<()> {
+    use crate::explain::arm::{arm, ArmOutput, ArmSpec};
+    use crate::explain::probe::ProbeState;
+    let root = if Path::new("models").is_dir() {
+        PathBuf::new()
+    } else {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    };
+    let (world, model, team, output) = if what == "arm" {
+        (
+            "worlds/pursuit_open.toml",
+            "models/pursuit_open",
+            "prey",
+            ArmOutput::Channel(0),
+        )
+    } else {
+        (
+            "worlds/star_assembly.toml",
+            "models/assembly",
+            "robot",
+            ArmOutput::Critic,
+        )
+    };
+    let w = World::load(root.join(world))?;
+    let m = crate::policy::model::Model::load(root.join(model))?;
+    let mut env = Env::new(&w, 1)?;
+    let spec = crate::control::ControllerSpec::parse("policy")?;
+    let mut ctls = super::controllers(&spec, &env, 1, Some(&m), None)?;
+    let mut acts = vec![Vec::new(); w.teams.len()];
+    for _ in 0..80 {
+        crate::control::act_all(&mut ctls, &mut env, &mut acts)?;
+        let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+        env.step(&refs)?;
+    }
+    let t = w
+        .team_index(team)
+        .ok_or_else(|| Error::Invalid(format!("no team {team}")))?;
+    let policy = m.for_team(&env, t)?;
+    let snap = env.snapshot();
+    let spec = ArmSpec {
+        grid: (200, 200),
+        extent: None,
+        team: t,
+        output,
+        state: ProbeState::Nearest,
+        seed: 1,
+    };
+    arm(&env, &snap, &policy, &spec)?;
+    let reps = 5;
+    let start = Instant::now();
+    for _ in 0..reps {
+        arm(&env, &snap, &policy, &spec)?;
+    }
+    let ms = start.elapsed().as_secs_f64() * 1000.0 / reps as f64;
+    println!(
+        "{}",
+        serde_json::json!({"what": what, "world": world, "world_hash": w.hash, "model": model, "grid": [200, 200], "threads": rayon::current_num_threads(), "ms_per_map": ms})
+    );
     Ok(())
 }

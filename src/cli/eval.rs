@@ -33,6 +33,9 @@ pub struct EvalArgs {
     /// Controllers: one for all teams or per team (`prey=policy,predator=zero`).
     #[arg(long, default_value = "policy")]
     pub controller: String,
+    /// Parameters of the rule-based controllers (vicsek, reynolds, couzin) as TOML.
+    #[arg(long)]
+    pub controller_config: Option<PathBuf>,
     /// Remove a team from the world first (e.g. `predator`, for flocking without predators).
     #[arg(long)]
     pub without_team: Option<String>,
@@ -60,6 +63,11 @@ pub fn run_episodes(a: &EvalArgs) -> Result<(Vec<String>, Curves, Env)> {
     }
     let model = a.model.as_ref().map(Model::load).transpose()?;
     let spec = ControllerSpec::parse(&a.controller)?;
+    let baselines = a
+        .controller_config
+        .as_deref()
+        .map(crate::baseline::BaselineConfig::load)
+        .transpose()?;
     let mut env = Env::new(&world, a.seed)?;
     let names: Vec<String> = env
         .task()
@@ -79,7 +87,8 @@ pub fn run_episodes(a: &EvalArgs) -> Result<(Vec<String>, Curves, Env)> {
     let mut curves = Vec::new();
     for k in 0..a.episodes {
         env.reset(a.seed + k)?;
-        let mut ctls = super::controllers(&spec, &env, a.seed + k, model.as_ref())?;
+        let mut ctls =
+            super::controllers(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?;
         let mut acts = vec![Vec::new(); env.team_names().len()];
         let mut ep = vec![env.metrics()];
         for _ in 0..steps {

@@ -97,6 +97,9 @@ pub struct ExplainArgs {
     /// Steps of a voronoi or critic run.
     #[arg(long, default_value_t = 250)]
     pub steps: u64,
+    /// Parameters of the rule-based controllers (vicsek, reynolds, couzin) as TOML.
+    #[arg(long)]
+    pub controller_config: Option<PathBuf>,
     /// Remove a team from the world first.
     #[arg(long)]
     pub without_team: Option<String>,
@@ -166,11 +169,17 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
 }
 
 fn controllers(a: &ExplainArgs, s: &Setup, seed: u64) -> Result<Vec<Box<dyn Controller>>> {
+    let baselines = a
+        .controller_config
+        .as_deref()
+        .map(crate::baseline::BaselineConfig::load)
+        .transpose()?;
     super::controllers(
         &ControllerSpec::parse(&a.controller)?,
         &s.env,
         seed,
         Some(&s.model),
+        baselines.as_ref(),
     )
 }
 

@@ -127,12 +127,14 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 /// One controller per team of `env` from a `--controller` value: `policy` takes the team's network from
-/// `model` (its layouts checked against the world), everything else is a built-in controller.
+/// `model` (its layouts checked against the world), everything else is a built-in controller (the rule-based
+/// ones with `baselines`' parameters).
 pub fn controllers(
     spec: &crate::control::ControllerSpec,
     env: &Env,
     seed: u64,
     model: Option<&crate::policy::model::Model>,
+    baselines: Option<&crate::baseline::BaselineConfig>,
 ) -> Result<Vec<Box<dyn crate::control::Controller>>> {
     spec.names(env)?
         .iter()
@@ -151,7 +153,7 @@ pub fn controllers(
                     m.for_team(env, t)?,
                 )))
             } else {
-                crate::control::builtin(n, t, seed, None)
+                crate::control::builtin(n, t, seed, baselines)
             }
         })
         .collect()

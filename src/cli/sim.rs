@@ -24,6 +24,9 @@ pub struct SimArgs {
     /// Controller for every team (zero, random) or per team (`prey=random,predator=zero`).
     #[arg(long, default_value = "random")]
     pub controller: String,
+    /// Parameters of the rule-based controllers (vicsek, reynolds, couzin) as TOML.
+    #[arg(long)]
+    pub controller_config: Option<PathBuf>,
     /// Model directory for the `policy` controller.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -43,7 +46,12 @@ pub fn run(a: &SimArgs) -> Result<()> {
         .as_ref()
         .map(crate::policy::model::Model::load)
         .transpose()?;
-    let mut ctls = super::controllers(&spec, &env, seed, model.as_ref())?;
+    let baselines = a
+        .controller_config
+        .as_deref()
+        .map(crate::baseline::BaselineConfig::load)
+        .transpose()?;
+    let mut ctls = super::controllers(&spec, &env, seed, model.as_ref(), baselines.as_ref())?;
     let n = env.sim().len();
     let dt = env.sim().physics().dt;
     let names = env.task().metric_names();
