@@ -47,7 +47,7 @@ fn shap_speed_and_error_on_an_actor_sized_network() {
     cases.push(BenchCase {
         name: "permutation pairs=4 block_rows=all (shap max_evals=500)".into(),
         method: Method::Permutation(PermutationConfig {
-            pairs: 4,
+            pairs: 4.0,
             block_rows: usize::MAX,
             seed: 0,
         }),

@@ -81,7 +81,7 @@ fn kernel(nsamples: usize, seed: u64) -> Method {
     })
 }
 
-fn permutation(pairs: usize, seed: u64) -> Method {
+fn permutation(pairs: f64, seed: u64) -> Method {
     Method::Permutation(PermutationConfig {
         pairs,
         block_rows: 1,
@@ -179,9 +179,21 @@ fn permutation_standard_errors_are_calibrated() {
     let mlp = model();
     let bg = Background::new(r.background.clone(), M).unwrap();
     let e = Explainer::new(&mlp, &bg).unwrap();
+    for pairs in [3.0, 1.5] {
+        let (f1, f2) = coverage(&e, &r, pairs);
+        println!(
+            "permutation, {pairs} pairs per background row: {f1:.3} of the values within 1 SE of exact, {f2:.3} within 2 SE"
+        );
+        assert!((0.85..=1.0).contains(&f2), "within 2 SE: {f2}");
+        assert!((0.55..=0.85).contains(&f1), "within 1 SE: {f1} (SE too large?)");
+    }
+}
+
+/// The shares of values within 1 and 2 standard errors of the exact values, over 20 seeds.
+fn coverage(e: &Explainer<'_, Mlp>, r: &Reference, pairs: f64) -> (f64, f64) {
     let (mut within1, mut within2, mut n) = (0, 0, 0);
     for seed in 0..20 {
-        let a = e.explain(&r.x, &permutation(3, seed)).unwrap();
+        let a = e.explain(&r.x, &permutation(pairs, seed)).unwrap();
         assert!(a.additivity_error() < 1e-9);
         let se = a.std_err.as_ref().unwrap();
         for ((v, s), x) in a.values.iter().zip(se).zip(&r.exact) {
@@ -190,13 +202,7 @@ fn permutation_standard_errors_are_calibrated() {
             within2 += ((v - x).abs() <= 2.0 * s) as usize;
         }
     }
-    let (f1, f2) = (within1 as f64 / n as f64, within2 as f64 / n as f64);
-    println!("permutation: {f1:.3} of {n} values within 1 SE of exact, {f2:.3} within 2 SE");
-    assert!((0.85..=1.0).contains(&f2), "within 2 SE: {f2}");
-    assert!(
-        (0.55..=0.85).contains(&f1),
-        "within 1 SE: {f1} (SE too large?)"
-    );
+    (within1 as f64 / n as f64, within2 as f64 / n as f64)
 }
 
 #[test]
@@ -213,7 +219,7 @@ fn every_explainer_is_additive_on_every_row() {
             .unwrap()
             .with_players(players.clone())
             .unwrap();
-        let mut methods = vec![Method::Exact, permutation(2, 1)];
+        let mut methods = vec![Method::Exact, permutation(2.0, 1)];
         if players != Players::Owen(groups()) {
             methods.extend([kernel(100, 1), kernel(2068, 1)]);
         }
@@ -259,7 +265,7 @@ fn a_feature_the_model_ignores_gets_nothing() {
         "{:?}",
         at(&exact)
     );
-    let perm = e.explain(&r.x, &permutation(2, 5)).unwrap();
+    let perm = e.explain(&r.x, &permutation(2.0, 5)).unwrap();
     assert!(at(&perm).iter().all(|v| v.abs() < 1e-7), "{:?}", at(&perm));
     let full = e.explain(&r.x, &kernel(1022, 5)).unwrap();
     assert!(at(&full).iter().all(|v| v.abs() < 1e-6), "{:?}", at(&full));
@@ -343,7 +349,7 @@ fn grouped_values_are_the_sums_of_their_members() {
         .permutation(
             &r.x,
             &PermutationConfig {
-                pairs: 20,
+                pairs: 20.0,
                 ..PermutationConfig::default()
             },
         )
@@ -378,7 +384,7 @@ fn a_weighted_k_means_background_keeps_additivity() {
             .sum();
         assert!((mean - e.expected_value()[o]).abs() < 1e-9);
     }
-    for method in [Method::Exact, kernel(300, 2), permutation(2, 2)] {
+    for method in [Method::Exact, kernel(300, 2), permutation(2.0, 2)] {
         assert!(e.explain(&r.x, &method).unwrap().additivity_error() < 1e-9);
     }
     // k-means with as many clusters as rows reproduces the rows.
@@ -408,7 +414,7 @@ fn values_depend_on_the_seed_only() {
                 .unwrap()
         })
     };
-    for method in [kernel(300, 9), permutation(2, 9)] {
+    for method in [kernel(300, 9), permutation(2.0, 9)] {
         let a = run(1, 1 << 15, &method);
         let b = run(2, 1 << 15, &method);
         assert_eq!(a.values, b.values, "{method:?}: threads change the values");
@@ -473,7 +479,8 @@ fn bad_requests_are_clear_errors() {
     assert!(Groups::new(vec![("a".into(), vec![0]), ("b".into(), vec![0])]).is_err());
     let owen = e().with_players(Players::Owen(groups())).unwrap();
     assert!(err(owen.kernel(&r.x, &KernelConfig::default())).contains("Owen"));
-    assert!(err(e().explain(&r.x, &permutation(1, 0))).contains("at least 2"));
+    assert!(err(e().explain(&r.x, &permutation(1.0, 0))).contains("fewer than 2 blocks"));
+    assert!(err(e().explain(&r.x, &permutation(0.5, 0))).contains("at least 1"));
     assert!("shapley".parse::<Method>().is_err());
     let wide = Background::new(vec![0.0; 2 * 21], 21).unwrap();
     let wide_model = |_: &[f32], rows: usize| Ok::<_, swarmlens::Error>(vec![0.0f32; rows]);

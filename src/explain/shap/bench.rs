@@ -35,6 +35,9 @@ pub struct BenchResult {
     pub threads: usize,
     /// Wall-clock seconds per explained row (all threads working).
     pub seconds_per_row: f64,
+    /// CPU seconds of the whole process per explained row (Linux only, from `/proc/self/task/*/schedstat`;
+    /// on a shared machine this is steadier than the wall clock).
+    pub cpu_seconds_per_row: Option<f64>,
     /// Model rows evaluated per explained row.
     pub evaluations_per_row: f64,
     /// Root mean square error against the reference over all (row, feature, output) values.
@@ -60,7 +63,7 @@ pub fn reference<M: Model + ?Sized>(
     explainer.permutation(
         x,
         &PermutationConfig {
-            pairs,
+            pairs: pairs as f64,
             block_rows: 1,
             seed: REFERENCE_SEED,
         },
@@ -68,7 +71,7 @@ pub fn reference<M: Model + ?Sized>(
 }
 
 /// The cases of `swarmlens bench --what shap`: KernelSHAP at its default budget, antithetic permutation
-/// sampling stratified over the background at 2 and 4 pairs per background row, the same with every
+/// sampling stratified over the background at 1.25, 2 and 4 pairs per background row, the same with every
 /// permutation on the whole background (as the `shap` library does) at 2 pairs, and exact enumeration when
 /// there are at most 12 players.
 pub fn default_cases(players: usize) -> Vec<BenchCase> {
@@ -76,19 +79,16 @@ pub fn default_cases(players: usize) -> Vec<BenchCase> {
         name: "kernel nsamples=2M+2048".into(),
         method: Method::Kernel(KernelConfig::default()),
     }];
-    for pairs in [2, 4] {
+    for pairs in [1.25, 2.0, 4.0] {
         cases.push(BenchCase {
             name: format!("permutation pairs={pairs} block_rows=1"),
-            method: Method::Permutation(PermutationConfig {
-                pairs,
-                ..PermutationConfig::default()
-            }),
+            method: Method::Permutation(PermutationConfig::pairs(pairs)),
         });
     }
     cases.push(BenchCase {
         name: "permutation pairs=2 block_rows=all".into(),
         method: Method::Permutation(PermutationConfig {
-            pairs: 2,
+            pairs: 2.0,
             block_rows: usize::MAX,
             ..PermutationConfig::default()
         }),
@@ -114,9 +114,11 @@ pub fn bench<M: Model + ?Sized>(
     cases
         .iter()
         .map(|case| {
+            let cpu_start = process_cpu_seconds();
             let start = Instant::now();
             let a = explainer.explain(x, &case.method)?;
             let seconds = start.elapsed().as_secs_f64();
+            let cpu = cpu_start.zip(process_cpu_seconds()).map(|(a, b)| b - a);
             let rmse = a.rmse(reference)?;
             let rows = a.rows.max(1) as f64;
             Ok(BenchResult {
@@ -127,6 +129,7 @@ pub fn bench<M: Model + ?Sized>(
                 background_rows: explainer.background.rows(),
                 threads: rayon::current_num_threads(),
                 seconds_per_row: seconds / rows,
+                cpu_seconds_per_row: cpu.map(|c| c / rows),
                 evaluations_per_row: a.evaluations as f64 / rows,
                 rmse,
                 relative_rmse: if scale > 0.0 { rmse / scale } else { 0.0 },
@@ -136,4 +139,14 @@ pub fn bench<M: Model + ?Sized>(
             })
         })
         .collect()
+}
+
+/// CPU time of all the process's threads so far, where `/proc` tells it.
+fn process_cpu_seconds() -> Option<f64> {
+    let mut ns = 0u64;
+    for entry in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(entry.ok()?.path().join("schedstat")).ok()?;
+        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
 }

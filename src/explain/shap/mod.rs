@@ -138,8 +138,9 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// The default bound on the rows of one forward pass (inputs of 2^15 rows of 54 features take 7 MB).
-pub const DEFAULT_BATCH_ROWS: usize = 1 << 15;
+/// The default bound on the rows of one forward pass. Small batches stay in the caches: a candle MLP of
+/// the pursuit actor's size runs about three times faster per row in batches of 512 than of 32768.
+pub const DEFAULT_BATCH_ROWS: usize = 512;
 
 /// A model, its background and its players: everything the explainers share.
 pub struct Explainer<'a, M: Model + ?Sized> {

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Evaluate the shipped models against the random and zero controllers on the same seeds (10 episodes each,
+# seeds 1000..1009) and keep each summary in models/NAME/eval/. Usage: scripts/evaluate_models.sh [NAME...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+bin=target/release/swarmlens
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+ev() { # name model world out-label controller [extra...]
+  local name=$1 world=$2 label=$3 ctl=$4; shift 4
+  mkdir -p "models/$name/eval"
+  "$bin" eval --model "models/$name" --world "$world" --episodes 10 --seed 1000 --controller "$ctl" --out "$tmp/$label" "$@" > /dev/null
+  cp "$tmp/$label/summary.json" "models/$name/eval/$label.json"
+  echo "models/$name/eval/$label.json"
+}
+names=("$@"); [ ${#names[@]} -gt 0 ] || names=(assembly pursuit_open pursuit_walled)
+for n in "${names[@]}"; do
+  case $n in
+    assembly)
+      for w in star_assembly letter_b_assembly hexagon_assembly; do
+        ev assembly "worlds/$w.toml" "${w}_policy" policy --steps 300
+        ev assembly "worlds/$w.toml" "${w}_random" random --steps 300
+        ev assembly "worlds/$w.toml" "${w}_zero" zero --steps 300
+      done ;;
+    pursuit_open|pursuit_walled)
+      w=worlds/$n.toml
+      ev "$n" "$w" policy policy
+      ev "$n" "$w" prey_random "prey=random,predator=policy"
+      ev "$n" "$w" prey_zero "prey=zero,predator=policy"
+      ev "$n" "$w" no_predators_policy policy --without-team predator
+      ev "$n" "$w" no_predators_random random --without-team predator ;;
+  esac
+done
