@@ -185,7 +185,10 @@ fn permutation_standard_errors_are_calibrated() {
             "permutation, {pairs} pairs per background row: {f1:.3} of the values within 1 SE of exact, {f2:.3} within 2 SE"
         );
         assert!((0.85..=1.0).contains(&f2), "within 2 SE: {f2}");
-        assert!((0.55..=0.85).contains(&f1), "within 1 SE: {f1} (SE too large?)");
+        assert!(
+            (0.55..=0.85).contains(&f1),
+            "within 1 SE: {f1} (SE too large?)"
+        );
     }
 }
 
@@ -479,7 +482,7 @@ fn bad_requests_are_clear_errors() {
     assert!(Groups::new(vec![("a".into(), vec![0]), ("b".into(), vec![0])]).is_err());
     let owen = e().with_players(Players::Owen(groups())).unwrap();
     assert!(err(owen.kernel(&r.x, &KernelConfig::default())).contains("Owen"));
-    assert!(err(e().explain(&r.x, &permutation(1.0, 0))).contains("fewer than 2 blocks"));
+    assert!(err(e().explain(&r.x, &permutation(1.0, 0))).contains("no block with 2 pairs"));
     assert!(err(e().explain(&r.x, &permutation(0.5, 0))).contains("at least 1"));
     assert!("shapley".parse::<Method>().is_err());
     let wide = Background::new(vec![0.0; 2 * 21], 21).unwrap();

@@ -71,11 +71,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         return bench_arm(what);
     }
     if what == "controllers" {
-        let root = if Path::new("worlds").is_dir() { PathBuf::new() } else { PathBuf::from(env!("CARGO_MANIFEST_DIR")) };
-        let path = a.world.first().cloned().unwrap_or_else(|| root.join("worlds/pursuit_open.toml"));
+        let root = if Path::new("worlds").is_dir() {
+            PathBuf::new()
+        } else {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        };
+        let path = a
+            .world
+            .first()
+            .cloned()
+            .unwrap_or_else(|| root.join("worlds/pursuit_open.toml"));
         let w = World::load(&path)?;
         for (name, ns) in crate::baseline::bench_controllers(&w, a.steps)? {
-            println!("{}", serde_json::json!({"what": "controllers", "world": path.display().to_string(), "world_hash": w.hash, "controller": name, "ns_per_agent_step": ns}));
+            println!(
+                "{}",
+                serde_json::json!({"what": "controllers", "world": path.display().to_string(), "world_hash": w.hash, "controller": name, "ns_per_agent_step": ns})
+            );
         }
         return Ok(());
     }

@@ -222,6 +222,43 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         "derived": derived,
     });
     create_dir(&a.out)?;
+    // Fig. 2e-f: relative orientation and distance to the nearest prey over time, 95% bands over episodes
+    for (metric, file, label) in [
+        (
+            "nearest_prey_angle",
+            "fig2e_relative_orientation.png",
+            "angle to the nearest prey's heading (rad)",
+        ),
+        (
+            "nearest_prey_distance",
+            "fig2f_relative_distance.png",
+            "distance to the nearest prey (m)",
+        ),
+    ] {
+        if let Some(m) = names.iter().position(|n| n == metric) {
+            let (mut mu, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+            for s in 0..steps {
+                let (x, l, h) = mean_ci(&curves.iter().map(|e| e[s][m]).collect::<Vec<_>>());
+                mu.push(x);
+                lo.push(l);
+                hi.push(h);
+            }
+            let mut plot = crate::plot::LinePlot::new(
+                format!("{metric} ({} episodes, 95% band)", a.episodes),
+                "step (t = 0.1 s per step)",
+                label,
+            );
+            plot.series.push(
+                crate::plot::Series::new(
+                    a.controller.clone(),
+                    (0..steps).map(|s| s as f64).collect(),
+                    mu,
+                )
+                .with_band(lo, hi),
+            );
+            crate::plot::line_plot(a.out.join(file), &plot)?;
+        }
+    }
     write_atomic(a.out.join("metrics.csv"), raw.as_bytes())?;
     write_atomic(a.out.join("metrics_by_step.csv"), banded.as_bytes())?;
     write_atomic(

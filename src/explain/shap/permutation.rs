@@ -11,8 +11,8 @@ use rand_chacha::ChaCha8Rng;
 pub struct PermutationConfig {
     /// Antithetic pairs (a random ordering of the players and its reverse) per background block, on
     /// average: `round(pairs * blocks)` pairs in all, every block getting `floor(pairs)` of them and a
-    /// random choice of blocks one more. At least 1, and at least two blocks must get two pairs or more:
-    /// the standard error comes from the spread within such blocks.
+    /// random choice of blocks one more. At least 1, and some block must get two pairs or more: the
+    /// standard error comes from the spread within such blocks.
     pub pairs: f64,
     /// Background rows per block (1: every permutation pair sees one background row; the background's row
     /// count or more: one block, every permutation evaluated on the whole background, as the `shap`
@@ -62,9 +62,9 @@ fn allocate(
     for b in index::sample(rng, blocks, extra) {
         count[b] += 1;
     }
-    if count.iter().filter(|&&c| c >= 2).count() < 2 {
+    if count.iter().all(|&c| c < 2) {
         return Err(format!(
-            "{pairs} antithetic pairs per block over {blocks} blocks leave fewer than 2 blocks with 2 pairs, which the standard error needs (at least 2 pairs per block for a single block)"
+            "{pairs} antithetic pairs per block over {blocks} blocks leave no block with 2 pairs, which the standard error needs"
         ));
     }
     Ok(count)
