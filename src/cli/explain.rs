@@ -29,6 +29,9 @@ pub enum What {
     Voronoi,
     /// Critic in-shape vs out-of-shape statistics over time and critic ARMs (Fig. 6).
     Critic,
+    /// Fig. 5f: boundary distance in condition (f) for the learned prey and the Vicsek, Reynolds and Couzin
+    /// baselines (their parameters from `--controller-config`), one plot.
+    Fig5f,
 }
 
 /// Predator behaviour in the Voronoi analysis.
@@ -41,7 +44,7 @@ pub enum Condition {
 }
 
 /// Arguments of `swarmlens explain`.
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 pub struct ExplainArgs {
     /// The figure.
     #[arg(value_enum)]
@@ -266,6 +269,7 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
         What::Arm | What::Sgm => arm_figure(a)?,
         What::Voronoi => voronoi_figure(a)?,
         What::Critic => critic_figure(a)?,
+        What::Fig5f => fig5f(a)?,
     };
     write_atomic(
         a.out.join("summary.json"),
@@ -372,7 +376,8 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     Ok(out)
 }
 
-fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+/// Mean prey-to-boundary distance per step, one curve per seed, under the prey controller of `a`.
+fn voronoi_curves(a: &ExplainArgs) -> Result<Vec<Vec<f64>>> {
     let mut curves: Vec<Vec<f64>> = Vec::new();
     for k in 0..a.seeds {
         let seed = a.seed + k;
@@ -419,6 +424,58 @@ fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         }
         curves.push(curve);
     }
+    Ok(curves)
+}
+
+/// Fig. 5f: the boundary distance in condition (f) for the learned prey and for every baseline, one plot.
+fn fig5f(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let mut plot = LinePlot::new(
+        "prey distance to the predators' Voronoi boundary, predators still, impulse at t = 120",
+        "step (t = 0.1 s per step)",
+        "distance (m)",
+    );
+    let mut out = serde_json::Map::new();
+    let mut csv = String::from("controller,step,mean,lo,hi\n");
+    for ctl in ["policy", "vicsek", "reynolds", "couzin"] {
+        let args = ExplainArgs {
+            controller: format!("prey={ctl},predator=policy"),
+            condition: Condition::Impulse,
+            ..a.clone()
+        };
+        let curves = voronoi_curves(&args)?;
+        let n = curves[0].len();
+        let (mut m, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+        for t in 0..n {
+            let (x, l, h) = mean_ci(&curves.iter().map(|c| c[t]).collect::<Vec<_>>());
+            let _ = writeln!(csv, "{ctl},{t},{x:.6},{l:.6},{h:.6}");
+            m.push(x);
+            lo.push(l);
+            hi.push(h);
+        }
+        let steady: Vec<f64> = curves
+            .iter()
+            .map(|c| c[80..121.min(n)].iter().sum::<f64>() / (121.min(n) - 80) as f64)
+            .collect();
+        let (sm, sl, sh) = mean_ci(&steady);
+        out.insert(ctl.into(), serde_json::json!({"steady_80_120": {"mean": sm, "lo": sl, "hi": sh}, "max_after_impulse": m.get(121..).map(|v| v.iter().copied().fold(f64::NEG_INFINITY, f64::max))}));
+        plot.series.push(
+            Series::new(
+                if ctl == "policy" { "RL" } else { ctl },
+                (0..n).map(|t| t as f64).collect(),
+                m,
+            )
+            .with_band(lo, hi),
+        );
+    }
+    write_atomic(a.out.join("fig5f.csv"), csv.as_bytes())?;
+    line_plot(a.out.join("fig5f.png"), &plot)?;
+    Ok(
+        serde_json::json!({"what": "fig5f", "seeds": a.seeds, "impulse": a.impulse, "controllers": out}),
+    )
+}
+
+fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let curves = voronoi_curves(a)?;
     let n = curves[0].len();
     let dt = 0.1;
     let mut csv = String::from("step,t,mean,lo,hi\n");

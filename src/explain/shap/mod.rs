@@ -171,7 +171,10 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
     /// …). Evaluates the model on the background once, which fixes the number of outputs and `E f`.
     pub fn new(model: &'a M, background: &'a Background) -> Result<Self> {
         let nb = background.rows();
-        let y = model.forward_batch(background.data(), nb)?;
+        let mut y = Vec::new();
+        for chunk in background.data().chunks(DEFAULT_BATCH_ROWS * background.inputs()) {
+            y.extend(model.forward_batch(chunk, chunk.len() / background.inputs())?);
+        }
         if y.is_empty() || y.len() % nb != 0 {
             bail!(
                 "the model gave {} values for {nb} background rows (expected a positive multiple)",
@@ -285,9 +288,19 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
         }
     }
 
-    /// Evaluate the model on `rows` rows, checking the output count and finiteness.
+    /// Evaluate the model on `rows` rows, in passes of at most `batch_rows` rows, checking the output
+    /// count and finiteness.
     fn forward(&self, x: &[f32], rows: usize) -> Result<Vec<f32>> {
-        let y = self.model.forward_batch(x, rows)?;
+        let d = self.inputs();
+        let y = if rows <= self.batch_rows {
+            self.model.forward_batch(x, rows)?
+        } else {
+            let mut y = Vec::with_capacity(rows * self.outputs);
+            for chunk in x.chunks(self.batch_rows * d) {
+                y.extend(self.model.forward_batch(chunk, chunk.len() / d)?);
+            }
+            y
+        };
         if y.len() != rows * self.outputs {
             bail!(
                 "the model gave {} values for {rows} rows of {} outputs",
@@ -372,15 +385,7 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
         }
         let rows = x.len() / d;
         let k = self.outputs;
-        let mut f_x = Vec::with_capacity(rows * k);
-        let per = self.batch_rows.max(1);
-        for chunk in x.chunks(per * d) {
-            f_x.extend(
-                self.forward(chunk, chunk.len() / d)?
-                    .iter()
-                    .map(|&v| v as f64),
-            );
-        }
+        let f_x: Vec<f64> = self.forward(x, rows)?.iter().map(|&v| v as f64).collect();
         let results: Vec<RowValues> = x
             .par_chunks(d)
             .enumerate()
