@@ -32,6 +32,9 @@ pub enum What {
     /// Fig. 5f: boundary distance in condition (f) for the learned prey and the Vicsek, Reynolds and Couzin
     /// baselines (their parameters from `--controller-config`), one plot.
     Fig5f,
+    /// Fig. 7: predators removed, the prey's predator slots overridden to zero; the critic of every prey
+    /// against the value of the same observation at the nearest wall point, and a critic ARM.
+    Confined,
 }
 
 /// Predator behaviour in the Voronoi analysis.
@@ -270,6 +273,7 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
         What::Voronoi => voronoi_figure(a)?,
         What::Critic => critic_figure(a)?,
         What::Fig5f => fig5f(a)?,
+        What::Confined => confined(a)?,
     };
     write_atomic(
         a.out.join("summary.json"),
@@ -629,5 +633,118 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     line_plot(a.out.join("critic_in_out.png"), &plot)?;
     Ok(
         serde_json::json!({"what": "critic", "seeds": a.seeds, "noise": a.noise, "maps": maps, "in_shape_mean_above_out_shape_at_every_step": always_above}),
+    )
+}
+
+fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let mut args = a.clone();
+    args.without_team = Some(
+        args.without_team
+            .clone()
+            .unwrap_or_else(|| "predator".into()),
+    );
+    if args.overrides.is_empty() {
+        args.overrides = vec!["pred*.d*=0".into()];
+    }
+    let mut s = setup(&args, a.seed)?;
+    let hw = s.env.sim().arena().half_width();
+    if s.env.sim().arena().is_torus() {
+        return Err(Error::input(
+            &a.world,
+            "arena",
+            "kind",
+            "the confined analysis needs a walled arena",
+        ));
+    }
+    let policy = s.model.for_team(&s.env, s.team)?;
+    let mut ctls = controllers(&args, &s, a.seed)?;
+    let map_step = *parse_steps(&a.step)?.first().unwrap_or(&80);
+    let d = s.env.obs_len();
+    let (mut above, mut total) = (0usize, 0usize);
+    let mut csv = String::from("step,agent,critic,critic_at_wall\n");
+    let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); s.env.members(s.team).len()];
+    let mut summary_map = serde_json::Value::Null;
+    for t in 0..=a.steps {
+        let snap = s.env.snapshot();
+        let mut real = Vec::new();
+        s.env.observe(s.team, &mut real);
+        let members = s.env.members(s.team).to_vec();
+        let values = policy.value(&real, members.len())?;
+        // the same robots moved onto their nearest wall point, one body radius inside the wall
+        let ghost = crate::explain::probe::GhostWorld::new(&s.env, &snap, s.team)?;
+        let mut wall_obs = vec![0.0f32; members.len() * d];
+        let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+        let mut scratch = crate::task::Scratch::default();
+        for (k, &i) in members.iter().enumerate() {
+            let p = snap.state.positions[i];
+            let r = s.env.sim().agents()[i].robot.radius;
+            let q = if p[0].abs() >= p[1].abs() {
+                [p[0].signum() * (hw - r), p[1]]
+            } else {
+                [p[0], p[1].signum() * (hw - r)]
+            };
+            let o = crate::task::view::Observer {
+                pos: q,
+                vel: snap.state.velocities[i],
+                heading: snap.state.headings[i],
+                team: s.team,
+                exclude: Some(i),
+            };
+            ghost.observe(
+                &s.env,
+                &o,
+                &mut rng,
+                &mut scratch,
+                &mut wall_obs[k * d..(k + 1) * d],
+            );
+            trails[k].push(p);
+        }
+        let at_wall = policy.value(&wall_obs, members.len())?;
+        for (k, (v, w)) in values.iter().zip(&at_wall).enumerate() {
+            let _ = writeln!(csv, "{t},{},{v:.6},{w:.6}", members[k]);
+            total += 1;
+            above += (v > w) as usize;
+        }
+        if t == map_step {
+            let spec = ArmSpec {
+                grid: (a.grid, a.grid),
+                extent: None,
+                team: s.team,
+                output: ArmOutput::Critic,
+                state: a.state.parse::<ProbeState>()?,
+                seed: a.seed,
+            };
+            let map = arm(&s.env, &snap, &policy, &spec)?;
+            write_atomic(a.out.join("confined_critic.csv"), map.to_csv().as_bytes())?;
+            let tr: Vec<Vec<[f64; 2]>> = trails
+                .iter()
+                .map(|t| t[t.len().saturating_sub(40)..].to_vec())
+                .collect();
+            draw(
+                a.out.join("confined_critic.png"),
+                &map,
+                &snap,
+                &s.env,
+                &format!("critic ARM, predators removed and overridden, step {t}"),
+                "Q(o, pi(o))",
+                tr,
+            )?;
+            summary_map = "confined_critic.png".into();
+        }
+        if t == a.steps {
+            break;
+        }
+        step_env(&mut s.env, &mut ctls, None)?;
+    }
+    write_atomic(a.out.join("confined_values.csv"), csv.as_bytes())?;
+    let metrics = s.env.metrics();
+    let names = s.env.task().metric_names();
+    let fm: serde_json::Map<String, serde_json::Value> = names
+        .iter()
+        .zip(metrics)
+        .map(|(k, v)| (k.to_string(), v.into()))
+        .collect();
+    Ok(
+        serde_json::json!({"what": "confined", "steps": a.steps, "prey_steps": total, "fraction_critic_above_wall_value": above as f64 / total.max(1) as f64, "critic_map": summary_map, "final_metrics": fm, "overrides": args.overrides}),
     )
 }

@@ -44,7 +44,9 @@ impl Attribution {
 
     /// Its standard error, where the explainer gives one.
     pub fn standard_error(&self, row: usize, player: usize, output: usize) -> Option<f64> {
-        self.std_err.as_ref().map(|s| s[self.at(row, player, output)])
+        self.std_err
+            .as_ref()
+            .map(|s| s[self.at(row, player, output)])
     }
 
     /// The values of one row, `[player][output]`.

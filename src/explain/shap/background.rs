@@ -36,7 +36,10 @@ impl Background {
             bail!("{} background weights for {rows} rows", weights.len());
         }
         if let Some(i) = weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
-            bail!("background weight {i} is {} (must be finite and >= 0)", weights[i]);
+            bail!(
+                "background weight {i} is {} (must be finite and >= 0)",
+                weights[i]
+            );
         }
         let total: f64 = weights.iter().sum();
         if total <= 0.0 {
@@ -115,7 +118,10 @@ impl Background {
             for (r, a) in assign.iter_mut().enumerate() {
                 let best = (0..k)
                     .map(|c| (c, dist2(row(r), &centres[c * inputs..(c + 1) * inputs])))
-                    .fold((0, f64::INFINITY), |acc, cd| if cd.1 < acc.1 { cd } else { acc })
+                    .fold(
+                        (0, f64::INFINITY),
+                        |acc, cd| if cd.1 < acc.1 { cd } else { acc },
+                    )
                     .0;
                 if *a != best {
                     *a = best;
@@ -152,7 +158,11 @@ impl Background {
         let mut weights = Vec::new();
         for (c, &n) in counts.iter().enumerate() {
             if n > 0 {
-                out.extend(centres[c * inputs..(c + 1) * inputs].iter().map(|&v| v as f32));
+                out.extend(
+                    centres[c * inputs..(c + 1) * inputs]
+                        .iter()
+                        .map(|&v| v as f32),
+                );
                 weights.push(n as f64);
             }
         }
@@ -190,7 +200,7 @@ fn check_rows(data: &[f32], inputs: usize) -> Result<usize> {
     if inputs == 0 {
         bail!("background rows of 0 inputs");
     }
-    if data.is_empty() || data.len() % inputs != 0 {
+    if data.is_empty() || !data.len().is_multiple_of(inputs) {
         bail!(
             "{} background values are not a positive number of rows of {inputs} inputs",
             data.len()

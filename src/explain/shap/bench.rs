@@ -1,6 +1,8 @@
 //! Speed and accuracy of the explainers against a high-precision Monte Carlo reference.
 
-use super::{Attribution, Explainer, KernelConfig, Method, Model, PermutationConfig, MAX_EXACT_PLAYERS};
+use super::{
+    Attribution, Explainer, KernelConfig, Method, Model, PermutationConfig, MAX_EXACT_PLAYERS,
+};
 use crate::error::Result;
 use serde::Serialize;
 use std::time::Instant;

@@ -209,7 +209,13 @@ fn for_each_subset(p: usize, s: usize, mut f: impl FnMut(&[usize])) {
 /// The constrained weighted least-squares fit: minimise `sum_i w_i (y_i - z_i . phi)^2` subject to
 /// `sum phi = delta`, per output, with the last player eliminated through the constraint.
 /// `y` is `[n][k]` (`v(S) - E f`), `delta` is `[k]` (`f(x) - E f`); returns `[p][k]`.
-pub(super) fn constrained_fit(d: &Design, p: usize, y: &[f64], delta: &[f64], k: usize) -> Vec<f64> {
+pub(super) fn constrained_fit(
+    d: &Design,
+    p: usize,
+    y: &[f64],
+    delta: &[f64],
+    k: usize,
+) -> Vec<f64> {
     let n = p - 1;
     let mut a = vec![0.0; n * n];
     let mut rhs = vec![0.0; n * k];

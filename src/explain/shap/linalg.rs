@@ -139,6 +139,9 @@ mod tests {
     fn a_singular_matrix_gets_the_minimum_norm_solution() {
         // [[1, 1], [1, 1]] x = [2, 2]: minimum norm solution (1, 1).
         let x = solve_symmetric(&[1.0, 1.0, 1.0, 1.0], 2, &[2.0, 2.0], 1);
-        assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12, "{x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12,
+            "{x:?}"
+        );
     }
 }

@@ -172,7 +172,10 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
     pub fn new(model: &'a M, background: &'a Background) -> Result<Self> {
         let nb = background.rows();
         let mut y = Vec::new();
-        for chunk in background.data().chunks(DEFAULT_BATCH_ROWS * background.inputs()) {
+        for chunk in background
+            .data()
+            .chunks(DEFAULT_BATCH_ROWS * background.inputs())
+        {
             y.extend(model.forward_batch(chunk, chunk.len() / background.inputs())?);
         }
         if y.is_empty() || y.len() % nb != 0 {
@@ -214,11 +217,7 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
     /// Name the features (e.g. an observation layout's slot names), one name per input.
     pub fn with_feature_names(mut self, names: Vec<String>) -> Result<Self> {
         if names.len() != self.inputs() {
-            bail!(
-                "{} feature names for {} inputs",
-                names.len(),
-                self.inputs()
-            );
+            bail!("{} feature names for {} inputs", names.len(), self.inputs());
         }
         self.feature_names = names;
         Ok(self)
@@ -373,7 +372,7 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
         explain_row: impl Fn(usize, &[f32], &[f64]) -> Result<RowValues> + Sync,
     ) -> Result<Attribution> {
         let d = self.inputs();
-        if x.len() % d != 0 {
+        if !x.len().is_multiple_of(d) {
             bail!("{} values are not whole rows of {d} inputs", x.len());
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {

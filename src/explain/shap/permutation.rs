@@ -116,7 +116,8 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
                 order_of_rows.shuffle(&mut rng);
             }
             let blocks: Vec<&[usize]> = order_of_rows.chunks(block_rows).collect();
-            let count = allocate(config.pairs, nblocks, &mut rng).map_err(crate::error::Error::Invalid)?;
+            let count =
+                allocate(config.pairs, nblocks, &mut rng).map_err(crate::error::Error::Invalid)?;
             let block_weight: Vec<f64> = blocks
                 .iter()
                 .map(|b| b.iter().map(|&i| weights[i]).sum())
