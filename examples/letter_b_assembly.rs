@@ -1,33 +1,17 @@
-//! The shipped assembly policy fills the letter B: critic ARMs at three steps, the critic inside vs
-//! outside the shape over time, an animated GIF of the run and a summary, in `runs/letter_b_assembly/`.
+//! The shipped assembly policy (the same as for the star) fills the letter B, in `runs/letter_b_assembly/`.
 //!
 //! `cargo run --release --example letter_b_assembly`
-use std::path::Path;
-
 fn main() {
-    let out = Path::new("runs/letter_b_assembly");
-    match swarmlens::explain::report::run_report(
-        Path::new("worlds/letter_b_assembly.toml"),
-        Path::new("models/assembly"),
-        out,
-        1,
+    swarmlens::explain::report::run_example(
+        "letter_b_assembly",
+        "worlds/letter_b_assembly.toml",
+        "models/assembly",
         300,
         &[10, 60, 200],
         "robot",
         "critic",
-    ) {
-        Ok(s) => {
-            println!("letter B assembly, 30 robots, 300 steps: coverage {:.3}, robots inside {:.3}, reward collisions {}", s["final_metrics"]["coverage"], s["final_metrics"]["inside"], s["final_metrics"]["reward_collisions"]);
-            println!(
-                "wrote {} (critic ARMs {}, stats.png, run.gif, summary.json) in {:.1} s",
-                out.display(),
-                s["maps"],
-                s["seconds"].as_f64().unwrap_or(0.0)
-            );
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::exit(2);
-        }
-    }
+        |m| {
+            format!("letter B, 30 robots, 300 steps: coverage {:.3}, robots inside {:.3}, reward collisions {}", m["coverage"], m["inside"], m["reward_collisions"])
+        },
+    );
 }

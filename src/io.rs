@@ -52,3 +52,11 @@ pub fn create_dir(path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
     std::fs::create_dir_all(path).map_err(|e| Error::io(path, e))
 }
+
+/// Write a JSON value, pretty-printed with a final newline, atomically.
+pub fn write_json(path: impl AsRef<Path>, value: &serde_json::Value) -> Result<()> {
+    let mut text =
+        serde_json::to_string_pretty(value).map_err(|e| Error::Invalid(e.to_string()))?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}

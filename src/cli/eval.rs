@@ -261,12 +261,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     }
     write_atomic(a.out.join("metrics.csv"), raw.as_bytes())?;
     write_atomic(a.out.join("metrics_by_step.csv"), banded.as_bytes())?;
-    write_atomic(
-        a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .map_err(|e| Error::Invalid(e.to_string()))?
-            .as_bytes(),
-    )?;
+    crate::io::write_json(a.out.join("summary.json"), &summary)?;
     println!("{summary}");
     Ok(())
 }

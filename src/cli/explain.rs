@@ -275,12 +275,7 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
         What::Fig5f => fig5f(a)?,
         What::Confined => confined(a)?,
     };
-    write_atomic(
-        a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .map_err(|e| Error::Invalid(e.to_string()))?
-            .as_bytes(),
-    )?;
+    crate::io::write_json(a.out.join("summary.json"), &summary)?;
     println!("{summary}");
     Ok(())
 }

@@ -6,4 +6,5 @@
 pub mod arm;
 pub mod probe;
 pub mod report;
+pub mod shap;
 pub mod voronoi;

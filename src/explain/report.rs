@@ -235,11 +235,47 @@ pub fn run_report(
         "gif": "run.gif",
         "seconds": start.elapsed().as_secs_f64(),
     });
-    write_atomic(
-        out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .map_err(|e| Error::Invalid(e.to_string()))?
-            .as_bytes(),
-    )?;
+    crate::io::write_json(out.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+/// The body of the scene examples: [`run_report`] into `runs/NAME/` from the repository root, a headline
+/// and the output folder on stdout, or the error on stderr and exit code 2.
+#[allow(clippy::too_many_arguments)]
+pub fn run_example(
+    name: &str,
+    world: &str,
+    model: &str,
+    steps: u64,
+    map_steps: &[u64],
+    team: &str,
+    output: &str,
+    headline: impl Fn(&serde_json::Value) -> String,
+) {
+    let out = Path::new("runs").join(name);
+    match run_report(
+        Path::new(world),
+        Path::new(model),
+        &out,
+        1,
+        steps,
+        map_steps,
+        team,
+        output,
+    ) {
+        Ok(s) => {
+            println!("{}", headline(&s["final_metrics"]));
+            println!(
+                "wrote {} ({} ARMs: {}; stats.png, run.gif, summary.json) in {:.1} s",
+                out.display(),
+                output,
+                s["maps"],
+                s["seconds"].as_f64().unwrap_or(0.0)
+            );
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    }
 }

@@ -572,12 +572,7 @@ impl Trainer {
             "teams": teams,
             "final_metrics": final_metrics,
         });
-        write_atomic(
-            dir.join("model.json"),
-            serde_json::to_string_pretty(&model)
-                .map_err(|e| Error::Invalid(e.to_string()))?
-                .as_bytes(),
-        )
+        crate::io::write_json(dir.join("model.json"), &model)
     }
 }
 

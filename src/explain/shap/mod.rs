@@ -40,6 +40,21 @@
 //! assembled into one matrix and evaluated in large forward passes of at most
 //! [`Explainer::batch_rows`] rows. Explained rows run in parallel (rayon); each row draws its random numbers
 //! from its own ChaCha stream, so the values depend on the seed only, not on the number of threads.
+//!
+//! ```
+//! use swarmlens::explain::shap::{Background, Explainer, Method};
+//! // f(x) = x0 x1 + x2, against a background of two rows.
+//! let model = |x: &[f32], _rows: usize| -> swarmlens::Result<Vec<f32>> {
+//!     Ok(x.chunks(3).map(|r| r[0] * r[1] + r[2]).collect())
+//! };
+//! let background = Background::new(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], 3)?;
+//! let explainer = Explainer::new(&model, &background)?;
+//! let values = explainer.explain(&[2.0, 3.0, 1.0], &Method::Exact)?;
+//! // x2 enters additively: its value is x2 - E b2 = 0.5; the values add up to f(x) - E f = 6.5.
+//! assert!((values.value(0, 2, 0) - 0.5).abs() < 1e-12);
+//! assert!(values.additivity_error() < 1e-12);
+//! # Ok::<(), swarmlens::Error>(())
+//! ```
 
 mod attribution;
 mod background;
@@ -290,6 +305,9 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
     /// Evaluate the model on `rows` rows, in passes of at most `batch_rows` rows, checking the output
     /// count and finiteness.
     fn forward(&self, x: &[f32], rows: usize) -> Result<Vec<f32>> {
+        if rows == 0 {
+            return Ok(Vec::new());
+        }
         let d = self.inputs();
         let y = if rows <= self.batch_rows {
             self.model.forward_batch(x, rows)?
