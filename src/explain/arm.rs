@@ -119,11 +119,14 @@ pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) 
             let w = policy.actor.spec.output;
             (0..rows).map(|r| a[r * w + k] as f64).collect()
         }
-        ArmOutput::Critic => policy
-            .value(&obs, rows)?
-            .into_iter()
-            .map(|v| v as f64)
-            .collect(),
+        ArmOutput::Critic => {
+            let v = policy.value(&obs, rows)?;
+            match (&snapshot.task, policy.shaping) {
+                // a critic trained with potential-based shaping estimates Q - phi: add phi back
+                (crate::task::Task::Assembly(a), Some(w)) => map.centers().iter().zip(v).map(|(c, q)| q as f64 - w * a.distance_outside(*c)).collect(),
+                _ => v.into_iter().map(|q| q as f64).collect(),
+            }
+        }
     };
     map.values = out;
     Ok(map)

@@ -27,6 +27,9 @@ pub struct TeamPolicy {
     /// Slot names zeroed in training and evaluation.
     pub mask: Vec<String>,
     mask_idx: Vec<usize>,
+    /// Weight of the potential-based shaping the critic was trained with (assembly), if any: the critic
+    /// then estimates `Q - phi`, and [`crate::explain`] reports `Q = critic + phi` (Ng et al. 1999).
+    pub shaping: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -42,7 +45,14 @@ struct TeamJson {
 }
 
 #[derive(Deserialize)]
+struct ShapingJson {
+    weight: f64,
+}
+
+#[derive(Deserialize)]
 struct ModelJson {
+    #[serde(default)]
+    reward_shaping: Option<ShapingJson>,
     task: String,
     teams: std::collections::BTreeMap<String, TeamJson>,
 }
@@ -71,6 +81,7 @@ impl Model {
         let mj: ModelJson = serde_json::from_value(card.clone())
             .map_err(|e| Error::input(&path, "json", "model", e.to_string()))?;
         let mut teams = Vec::new();
+        let shaping = mj.reward_shaping.as_ref().map(|s| s.weight);
         for (name, t) in mj.teams {
             let actor = Mlp::load(dir.join(&t.actor), t.actor_net.clone())?;
             let critic = Mlp::load(dir.join(&t.critic), t.critic_net.clone())?;
@@ -115,6 +126,7 @@ impl Model {
                 action_layout: t.action_layout,
                 mask: t.mask,
                 mask_idx,
+                shaping,
             }));
         }
         Ok(Model {

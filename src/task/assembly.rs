@@ -391,8 +391,14 @@ impl Assembly {
         if self.spec.shaping == 0.0 {
             return 0.0;
         }
+        -self.spec.shaping * self.distance_outside(p)
+    }
+
+    /// How far `p` lies outside the shape: its distance to the nearest cell centre beyond the inside
+    /// radius (0 inside).
+    pub fn distance_outside(&self, p: [f64; 2]) -> f64 {
         let (_, d) = self.shape.nearest_cell(p);
-        -self.spec.shaping * (d - self.shape.inside_radius()).max(0.0)
+        (d - self.shape.inside_radius()).max(0.0)
     }
 
     /// The reward of observer `o` (0 or 1).

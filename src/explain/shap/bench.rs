@@ -7,7 +7,7 @@ use crate::error::Result;
 use serde::Serialize;
 use std::time::Instant;
 
-/// The seed of [`reference`], kept apart from the seeds the explainers are benchmarked with (which
+/// The seed of [`reference()`], kept apart from the seeds the explainers are benchmarked with (which
 /// would otherwise share their first orderings with the reference and look more accurate than they are).
 pub const REFERENCE_SEED: u64 = 0x5245_4645_5245_4e43;
 
@@ -105,7 +105,7 @@ pub fn default_cases(players: usize) -> Vec<BenchCase> {
 }
 
 /// Explain the rows of `x` with every case, timing each and measuring its error against `reference`
-/// (from [`reference`] on the same explainer and rows).
+/// (from [`reference()`] on the same explainer and rows).
 pub fn bench<M: Model + ?Sized>(
     explainer: &Explainer<'_, M>,
     x: &[f32],

@@ -27,9 +27,11 @@
 //! - [`Explainer::permutation`]: Monte Carlo over random orderings of the players with antithetic sampling
 //!   (every permutation is paired with its reverse, whose marginal contributions are negatively
 //!   correlated with the forward ones), stratified over the background: each background row (or block
-//!   of rows, [`PermutationConfig::block_rows`]) gets the same number of permutation pairs, so the large
-//!   variance between background rows cancels exactly. Every value comes with a standard error from the
-//!   spread within the strata.
+//!   of rows, [`PermutationConfig::block_rows`]) is a stratum with its own share of the permutation pairs
+//!   (1.25 per row by default), so the large variance between background rows drops out of the estimate.
+//!   At equal cost its error is 2.5 to 3 times smaller than when every permutation walks the whole
+//!   background (the `shap` library's way, `tests/shap_bench.rs`). Every value comes with a standard
+//!   error from the spread within the strata.
 //!
 //! Players are the features ([`Players::Features`]), the groups of a partition such as an observation
 //! layout's groups ([`Players::Groups`], the Shapley values of the game whose players are the groups), or
@@ -37,9 +39,11 @@
 //! over its group is exactly the group's Shapley value, so the per-feature and the grouped view agree).
 //!
 //! Every model evaluation is batched: the masked inputs of many coalitions times background rows are
-//! assembled into one matrix and evaluated in large forward passes of at most
-//! [`Explainer::batch_rows`] rows. Explained rows run in parallel (rayon); each row draws its random numbers
-//! from its own ChaCha stream, so the values depend on the seed only, not on the number of threads.
+//! assembled into one matrix and evaluated in forward passes of [`Explainer::batch_rows`] rows
+//! ([`DEFAULT_BATCH_ROWS`]). Explained rows run in parallel (rayon); row `r` of a call draws its random
+//! numbers from stream `r` of a ChaCha generator seeded by the method's seed, so the values depend on the
+//! seed only, not on the number of threads or the batch size. (Rows explained in separate calls with the
+//! same seed share their streams: explain them in one call, or vary the seed.)
 //!
 //! ```
 //! use swarmlens::explain::shap::{Background, Explainer, Method};
@@ -50,7 +54,7 @@
 //! let background = Background::new(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], 3)?;
 //! let explainer = Explainer::new(&model, &background)?;
 //! let values = explainer.explain(&[2.0, 3.0, 1.0], &Method::Exact)?;
-//! // x2 enters additively: its value is x2 - E b2 = 0.5; the values add up to f(x) - E f = 6.5.
+//! // x2 enters additively: its value is x2 - E b2 = 0.5; the values add up to f(x) - E f = 7 - 1.
 //! assert!((values.value(0, 2, 0) - 0.5).abs() < 1e-12);
 //! assert!(values.additivity_error() < 1e-12);
 //! # Ok::<(), swarmlens::Error>(())
