@@ -247,3 +247,80 @@ fn sim_takes_one_controller_per_team() {
         "wolves",
     );
 }
+
+#[test]
+fn explain_shap_on_a_pytorch_mlp_writes_exact_values() {
+    let r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(common::root().join("tests/data/shap/reference.json")).unwrap(),
+    )
+    .unwrap();
+    let dir = common::tempdir();
+    let csv = |v: &serde_json::Value| -> String {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|row| {
+                row.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| format!("{}", x.as_f64().unwrap()))
+                    .collect::<Vec<_>>()
+                    .join(",")
+                    + "\n"
+            })
+            .collect()
+    };
+    std::fs::write(dir.path().join("b.csv"), csv(&r["background"])).unwrap();
+    std::fs::write(dir.path().join("x.csv"), csv(&r["x"])).unwrap();
+    let out = dir.path().join("out");
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let o = swarmlens(&[
+        "explain",
+        "shap",
+        "--mlp",
+        "tests/data/shap/mlp10.safetensors",
+        "--background",
+        &p("b.csv"),
+        "--rows",
+        &p("x.csv"),
+        "--method",
+        "exact",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let values = std::fs::read_to_string(out.join("values.csv")).unwrap();
+    let mut lines = values.lines();
+    assert_eq!(lines.next(), Some("row,feature,output0,output1"));
+    let exact = &r["exact"];
+    let mut n = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let row: usize = f[0].parse().unwrap();
+        let feat: usize = f[1].trim_start_matches('x').parse().unwrap();
+        for o in 0..2 {
+            let v: f64 = f[2 + o].parse().unwrap();
+            let want = exact[row][feat][o].as_f64().unwrap();
+            assert!(
+                (v - want).abs() < 1e-5,
+                "row {row} x{feat} output{o}: {v} vs {want}"
+            );
+        }
+        n += 1;
+    }
+    assert_eq!(n, 8 * 10);
+    assert!(out.join("shap_top10_output0.png").exists());
+    assert_bad_input(
+        &[
+            "explain",
+            "shap",
+            "--mlp",
+            "tests/data/shap/mlp10.safetensors",
+            "--background",
+            &p("x.csv"),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "--rows",
+    );
+}

@@ -35,6 +35,8 @@ pub enum What {
     /// Fig. 7: predators removed, the prey's predator slots overridden to zero; the critic of every prey
     /// against the value of the same observation at the nearest wall point, and a critic ARM.
     Confined,
+    /// SHAP attributions of a team's actor (Fig. 3a-b), or of any PyTorch MLP with `--mlp`.
+    Shap,
 }
 
 /// Predator behaviour in the Voronoi analysis.
@@ -54,10 +56,10 @@ pub struct ExplainArgs {
     pub what: What,
     /// The model directory.
     #[arg(long)]
-    pub model: PathBuf,
+    pub model: Option<PathBuf>,
     /// The world file.
     #[arg(long)]
-    pub world: PathBuf,
+    pub world: Option<PathBuf>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -109,6 +111,56 @@ pub struct ExplainArgs {
     /// Remove a team from the world first.
     #[arg(long)]
     pub without_team: Option<String>,
+    /// SHAP: explain this PyTorch `nn.Sequential` (safetensors) instead of a model's actor.
+    #[arg(long)]
+    pub mlp: Option<PathBuf>,
+    /// SHAP with `--mlp`: hidden activation (relu, leaky_relu, tanh, none).
+    #[arg(long, default_value = "relu")]
+    pub hidden_activation: String,
+    /// SHAP with `--mlp`: output activation (tanh, none).
+    #[arg(long, default_value = "tanh")]
+    pub output_activation: String,
+    /// SHAP with `--mlp`: background rows, CSV without header.
+    #[arg(long)]
+    pub background: Option<PathBuf>,
+    /// SHAP with `--mlp`: rows to explain, CSV without header.
+    #[arg(long)]
+    pub rows: Option<PathBuf>,
+    /// SHAP estimator: exact, kernel or permutation.
+    #[arg(long, default_value = "permutation")]
+    pub method: String,
+    /// SHAP with a model: recorded steps (the paper: 500 steps of 50 prey).
+    #[arg(long, default_value_t = 500)]
+    pub record_steps: u64,
+    /// SHAP with a model: background rows sampled from the recording.
+    #[arg(long, default_value_t = 100)]
+    pub background_rows: usize,
+    /// SHAP with a model: rows explained, sampled from the recording (0: all).
+    #[arg(long, default_value_t = 1000)]
+    pub explain_rows: usize,
+}
+
+impl ExplainArgs {
+    fn world_path(&self) -> Result<&PathBuf> {
+        self.world.as_ref().ok_or_else(|| {
+            Error::input(
+                "--world",
+                "command line",
+                "world",
+                "this figure needs --world W",
+            )
+        })
+    }
+    fn model_path(&self) -> Result<&PathBuf> {
+        self.model.as_ref().ok_or_else(|| {
+            Error::input(
+                "--model",
+                "command line",
+                "model",
+                "this figure needs --model M",
+            )
+        })
+    }
 }
 
 struct Setup {
@@ -118,7 +170,7 @@ struct Setup {
 }
 
 fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
-    let mut world = World::load(&a.world)?;
+    let mut world = World::load(a.world_path()?)?;
     if let Some(t) = &a.without_team {
         world = world.without_team(t);
     }
@@ -133,7 +185,7 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
         }
         world.scale_team_speed("predator", a.ratio);
     }
-    let model = Model::load(&a.model)?;
+    let model = Model::load(a.model_path()?)?;
     let mut env = Env::new(&world, seed)?;
     let team = match &a.team {
         Some(t) => world.team_index(t).ok_or_else(|| {
@@ -274,6 +326,7 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
         What::Critic => critic_figure(a)?,
         What::Fig5f => fig5f(a)?,
         What::Confined => confined(a)?,
+        What::Shap => shap_figure(a)?,
     };
     crate::io::write_json(a.out.join("summary.json"), &summary)?;
     println!("{summary}");
@@ -388,7 +441,7 @@ fn voronoi_curves(a: &ExplainArgs) -> Result<Vec<Vec<f64>>> {
             .position(|t| t == "predator")
             .ok_or_else(|| {
                 Error::input(
-                    &a.world,
+                    a.world.clone().unwrap_or_default(),
                     "populations",
                     "team",
                     "the Voronoi analysis needs a predator team",
@@ -645,7 +698,7 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
     let hw = s.env.sim().arena().half_width();
     if s.env.sim().arena().is_torus() {
         return Err(Error::input(
-            &a.world,
+            a.world.clone().unwrap_or_default(),
             "arena",
             "kind",
             "the confined analysis needs a walled arena",
@@ -741,5 +794,146 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
         .collect();
     Ok(
         serde_json::json!({"what": "confined", "steps": a.steps, "prey_steps": total, "fraction_critic_above_wall_value": above as f64 / total.max(1) as f64, "critic_map": summary_map, "final_metrics": fm, "overrides": args.overrides}),
+    )
+}
+
+fn read_rows_csv(path: &PathBuf) -> Result<(Vec<f32>, usize)> {
+    let text = crate::io::read_text(path)?;
+    let (mut data, mut width) = (Vec::new(), None);
+    for (ln, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let row: Vec<f32> = line
+            .split(',')
+            .map(|v| v.trim().parse::<f32>().ok().filter(|x| x.is_finite()))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| {
+                Error::input(
+                    path,
+                    format!("line {}", ln + 1),
+                    "value",
+                    "not a finite number",
+                )
+            })?;
+        if *width.get_or_insert(row.len()) != row.len() {
+            return Err(Error::input(
+                path,
+                format!("line {}", ln + 1),
+                "columns",
+                format!(
+                    "{} values, earlier rows have {}",
+                    row.len(),
+                    width.unwrap_or(0)
+                ),
+            ));
+        }
+        data.extend(row);
+    }
+    let w = width.ok_or_else(|| Error::input(path, "csv", "rows", "no rows"))?;
+    Ok((data, w))
+}
+
+fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    use crate::explain::shap::{Background, Explainer, Method};
+    use crate::policy::{Activation, Mlp};
+    let method: Method = a.method.parse::<Method>()?.with_seed(a.seed);
+    let (mlp, names, bg, rows, channels): (Mlp, Vec<String>, Background, Vec<f32>, Vec<String>) =
+        if let Some(file) = &a.mlp {
+            let spec = Mlp::spec_from_file(
+                file,
+                a.hidden_activation.parse::<Activation>()?,
+                a.output_activation.parse::<Activation>()?,
+            )?;
+            let mlp = Mlp::load(file, spec)?;
+            let bpath = a.background.as_ref().ok_or_else(|| {
+                Error::input(
+                    "--background",
+                    "command line",
+                    "background",
+                    "--mlp needs --background B.csv",
+                )
+            })?;
+            let rpath = a.rows.as_ref().ok_or_else(|| {
+                Error::input("--rows", "command line", "rows", "--mlp needs --rows X.csv")
+            })?;
+            let (b, bw) = read_rows_csv(bpath)?;
+            let (x, xw) = read_rows_csv(rpath)?;
+            for (p, w) in [(bpath, bw), (rpath, xw)] {
+                if w != mlp.spec.input {
+                    return Err(Error::input(
+                        p,
+                        "csv",
+                        "columns",
+                        format!("{w} values per row, the network takes {}", mlp.spec.input),
+                    ));
+                }
+            }
+            let names = (0..mlp.spec.input).map(|i| format!("x{i}")).collect();
+            let channels = (0..mlp.spec.output).map(|o| format!("output{o}")).collect();
+            (mlp, names, Background::new(b, bw)?, x, channels)
+        } else {
+            // the paper's protocol: record the team's observations under the model, sample background and rows
+            let mut s = setup(a, a.seed)?;
+            let policy = s.model.for_team(&s.env, s.team)?;
+            let mut ctls = controllers(a, &s, a.seed)?;
+            let d = s.env.obs_len();
+            let mut rec = Vec::new();
+            let mut obs = Vec::new();
+            for _ in 0..a.record_steps {
+                s.env.observe(s.team, &mut obs);
+                policy.apply_mask(&mut obs);
+                rec.extend_from_slice(&obs);
+                step_env(&mut s.env, &mut ctls, None)?;
+            }
+            let n = rec.len() / d.max(1);
+            let bg = Background::sample(&rec, d, a.background_rows.min(n), a.seed)?;
+            let rows = if a.explain_rows == 0 || a.explain_rows >= n {
+                rec
+            } else {
+                let sample = Background::sample(&rec, d, a.explain_rows, a.seed.wrapping_add(1))?;
+                sample.data().to_vec()
+            };
+            let names = policy
+                .obs_layout
+                .slots
+                .iter()
+                .map(|s| s.name.clone())
+                .collect();
+            let channels = policy
+                .action_layout
+                .channels
+                .iter()
+                .map(|c| c.name.clone())
+                .collect();
+            (policy.actor.clone(), names, bg, rows, channels)
+        };
+    let ex = Explainer::new(&mlp, &bg)?.with_feature_names(names)?;
+    let start = std::time::Instant::now();
+    let att = ex.explain(&rows, &method)?;
+    let secs = start.elapsed().as_secs_f64();
+    att.write_csv(a.out.join("values.csv"))?;
+    let mut tops = serde_json::Map::new();
+    for (o, ch) in channels.iter().enumerate() {
+        let top = att.top(o, 10);
+        let chart = crate::plot::BarChart::new(
+            format!("top 10 features by mean |SHAP| for {ch}"),
+            "mean |SHAP value|",
+            top.iter().map(|t| t.0.clone()).collect(),
+            top.iter().map(|t| t.1).collect(),
+        );
+        crate::plot::bar_chart(a.out.join(format!("shap_top10_{ch}.png")), &chart)?;
+        tops.insert(
+            ch.clone(),
+            top.iter()
+                .map(|(n, v)| serde_json::json!({"feature": n, "mean_abs": v}))
+                .collect::<Vec<_>>()
+                .into(),
+        );
+    }
+    let n_rows = rows.len() / mlp.spec.input.max(1);
+    Ok(
+        serde_json::json!({"what": "shap", "method": method.name(), "rows": n_rows, "background_rows": bg.data().len() / mlp.spec.input.max(1), "seconds": secs, "seconds_per_row": secs / n_rows.max(1) as f64, "additivity_error": att.additivity_error(), "top10": tops}),
     )
 }

@@ -123,7 +123,12 @@ pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) 
             let v = policy.value(&obs, rows)?;
             match (&snapshot.task, policy.shaping) {
                 // a critic trained with potential-based shaping estimates Q - phi: add phi back
-                (crate::task::Task::Assembly(a), Some(w)) => map.centers().iter().zip(v).map(|(c, q)| q as f64 - w * a.distance_outside(*c)).collect(),
+                (crate::task::Task::Assembly(a), Some(w)) => map
+                    .centers()
+                    .iter()
+                    .zip(v)
+                    .map(|(c, q)| q as f64 - w * a.distance_outside(*c))
+                    .collect(),
                 _ => v.into_iter().map(|q| q as f64).collect(),
             }
         }

@@ -561,7 +561,9 @@ impl Trainer {
             );
         }
         let shaping = match &self.world.spec.task {
-            Some(crate::task::TaskSpec::Assembly(a)) if a.shaping != 0.0 => serde_json::json!({"kind": "potential", "potential": "-weight * distance outside the shape", "weight": a.shaping, "gamma": a.shaping_gamma}),
+            Some(crate::task::TaskSpec::Assembly(a)) if a.shaping != 0.0 => {
+                serde_json::json!({"kind": "potential", "potential": "-weight * distance outside the shape", "weight": a.shaping, "gamma": a.shaping_gamma})
+            }
             _ => serde_json::Value::Null,
         };
         let model = serde_json::json!({
@@ -689,8 +691,17 @@ pub fn export(config: &Path, out: &Path, dir: &Path) -> Result<()> {
     tr.load_checkpoint(&out.join("checkpoint"))?;
     // keep the final metrics of a finished run's model card where there is one
     let card = out.join("model").join("model.json");
-    let metrics = read_text(&card).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()).map(|v| v["final_metrics"].clone()).filter(|m| !m.is_null());
-    tr.save_model(dir, metrics.unwrap_or_else(|| serde_json::json!({"exported_from_checkpoint_at_episode": tr.counters.episode})))
+    let metrics = read_text(&card)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .map(|v| v["final_metrics"].clone())
+        .filter(|m| !m.is_null());
+    tr.save_model(
+        dir,
+        metrics.unwrap_or_else(
+            || serde_json::json!({"exported_from_checkpoint_at_episode": tr.counters.episode}),
+        ),
+    )
 }
 
 /// Draw the learning curve of a training log (`log.csv`): each team's mean return per agent and episode,
