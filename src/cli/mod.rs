@@ -60,7 +60,7 @@ pub enum Command {
     /// Evaluate a model (or controllers) over episodes: metrics with 95% intervals.
     Eval(eval::EvalArgs),
     /// The explanation figures: ARM, SGM, Voronoi boundary distances, critic statistics.
-    Explain(explain::ExplainArgs),
+    Explain(Box<explain::ExplainArgs>),
     /// Draw the learning curve of a training log.
     Curve {
         /// The training log (`DIR/log.csv`).
