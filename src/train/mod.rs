@@ -583,16 +583,9 @@ impl Trainer {
     }
 }
 
-/// The git commit of the source tree (or "unknown").
+/// The git commit this binary was built from (or "unknown").
 pub fn code_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    env!("SWARMLENS_COMMIT").to_string()
 }
 
 /// Run `swarmlens train`: fresh or resumed, with a progress bar, the CSV log `DIR/log.csv`, checkpoints in
