@@ -61,6 +61,22 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// The explanation figures: ARM, SGM, Voronoi boundary distances, critic statistics.
     Explain(Box<explain::ExplainArgs>),
+    /// Tune the baselines' predator-avoidance gain and radius (the same grid for each) for the fewest catches
+    /// per prey-step against a model's predators on fixed validation seeds; writes the tuned parameters.
+    TuneBaselines {
+        /// The model whose predators the prey must escape.
+        #[arg(long)]
+        model: PathBuf,
+        /// The pursuit world.
+        #[arg(long)]
+        world: PathBuf,
+        /// Parameters to start from (default: the documented defaults).
+        #[arg(long)]
+        controller_config: Option<PathBuf>,
+        /// The TOML file to write (usable as `--controller-config`).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Draw the learning curve of a training log.
     Curve {
         /// The training log (`DIR/log.csv`).
@@ -111,6 +127,39 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => eval::run(&a),
         Command::Explain(a) => explain::run(&a),
         Command::Curve { log, out } => crate::train::plot_log(&log, &out),
+        Command::TuneBaselines {
+            model,
+            world,
+            controller_config,
+            out,
+        } => {
+            let w = World::load(&world)?;
+            let m = crate::policy::model::Model::load(&model)?;
+            let base = controller_config
+                .as_deref()
+                .map(crate::baseline::BaselineConfig::load)
+                .transpose()?
+                .unwrap_or_default();
+            let factory =
+                |env: &Env, t: usize, _seed: u64| -> Result<Box<dyn crate::control::Controller>> {
+                    Ok(Box::new(crate::policy::model::PolicyController::new(
+                        m.for_team(env, t)?,
+                    )))
+                };
+            let (cfg, results) = crate::baseline::tune::tune_all(
+                &w,
+                &base,
+                &factory,
+                &crate::baseline::tune::TuneSettings::default(),
+            )?;
+            let text = toml::to_string(&cfg).map_err(|e| Error::Invalid(e.to_string()))?;
+            crate::io::write_atomic(&out, format!("# Baseline parameters with the predator-avoidance term tuned by `swarmlens tune-baselines`\n# against {} in {} (fewest catches per prey-step, validation seeds 10001-10005).\n{text}", model.display(), world.display()).as_bytes())?;
+            println!(
+                "{}",
+                serde_json::to_string(&results).map_err(|e| Error::Invalid(e.to_string()))?
+            );
+            Ok(())
+        }
         Command::Train {
             config,
             out,
