@@ -49,7 +49,7 @@ fn safetensors_written_by_pytorch_load_and_agree_with_pytorch() {
     };
     check_outputs("actor54.safetensors", actor, "actor54");
     let spec = Mlp::spec_from_file(
-        common::root().join("tests/data/torch/mlp10.safetensors"),
+        common::root().join("tests/data/shap/mlp10.safetensors"),
         Activation::Relu,
         Activation::Tanh,
     )
@@ -58,7 +58,7 @@ fn safetensors_written_by_pytorch_load_and_agree_with_pytorch() {
         (spec.input, spec.hidden.clone(), spec.output),
         (10, vec![32, 32], 2)
     );
-    check_outputs("mlp10.safetensors", spec, "mlp10");
+    check_outputs("../shap/mlp10.safetensors", spec, "mlp10");
 }
 
 #[test]

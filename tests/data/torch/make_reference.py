@@ -3,7 +3,7 @@
 Writes:
   actor54.safetensors - torch.manual_seed(0); nn.Sequential(Linear(54,64), ReLU, Linear(64,64), ReLU,
                         Linear(64,64), ReLU, Linear(64,2), Tanh): the pursuit actor's shape, PyTorch init;
-  reference.json      - inputs and outputs of actor54 and of mlp10 (../../../shared/reference/shap, copied here:
+  reference.json      - inputs and outputs of actor54 and of mlp10 (../shap/mlp10.safetensors, the SHAP reference MLP:
                         nn.Sequential(Linear(10,32), ReLU, Linear(32,32), ReLU, Linear(32,2), Tanh));
                         Adam (torch.optim.Adam) trajectories on fixed gradients, with and without weight decay;
                         torch.nn.utils.clip_grad_norm_ on fixed gradients.
@@ -20,7 +20,7 @@ actor = nn.Sequential(nn.Linear(54, 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU()
 save_file({k: v.contiguous() for k, v in actor.state_dict().items()}, "actor54.safetensors")
 x54 = torch.randn(5, 54)
 mlp10 = nn.Sequential(nn.Linear(10, 32), nn.ReLU(), nn.Linear(32, 32), nn.ReLU(), nn.Linear(32, 2), nn.Tanh())
-mlp10.load_state_dict(load_file("mlp10.safetensors"))
+mlp10.load_state_dict(load_file("../shap/mlp10.safetensors"))
 x10 = torch.randn(4, 10)
 
 def adam_run(weight_decay):
