@@ -160,6 +160,20 @@ impl Mlp {
         if rows == 0 {
             return Ok(Vec::new());
         }
+        // large batches go through in blocks: candle's threaded matmul is several times slower per row on
+        // tens of thousands of rows than on blocks of about a thousand (measured on the ARM grids)
+        const BLOCK: usize = 1024;
+        if rows > BLOCK {
+            let mut out = Vec::with_capacity(rows * self.spec.output);
+            for (k, chunk) in x.chunks(BLOCK * self.spec.input).enumerate() {
+                let n = chunk.len() / self.spec.input;
+                out.extend(
+                    self.forward_rows(chunk, n)
+                        .map_err(|e| Error::Invalid(format!("block {k}: {e}")))?,
+                );
+            }
+            return Ok(out);
+        }
         let t = Tensor::from_slice(x, (rows, self.spec.input), &Device::Cpu).map_err(ce)?;
         self.forward(&t)?
             .flatten_all()
