@@ -70,6 +70,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if what == "arm" || what == "critic-arm" {
         return bench_arm(what);
     }
+    if what == "shap" {
+        return bench_shap(a.steps.clamp(1, 25_000) as usize);
+    }
     if what == "controllers" {
         let root = if Path::new("worlds").is_dir() {
             PathBuf::new()
@@ -95,7 +98,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             "--what",
             "command line",
             "what",
-            format!("unknown measurement {what:?} (known: sim, env, train, arm, critic-arm, controllers)"),
+            format!("unknown measurement {what:?} (known: sim, env, train, arm, critic-arm, controllers, shap)"),
         ));
     }
     for w in &worlds {
@@ -322,5 +325,47 @@ fn bench_arm(what: &str) -> Result<()> {
         "{}",
         serde_json::json!({"what": what, "world": world, "world_hash": w.hash, "model": model, "grid": [200, 200], "threads": rayon::current_num_threads(), "ms_per_map": ms})
     );
+    Ok(())
+}
+
+/// SHAP on the shipped pursuit prey actor: prey observations recorded over 300 steps of
+/// `worlds/pursuit_open.toml`, 100 background rows, `rows` explained rows (`--steps`); every estimator's
+/// seconds per row and its error against a high-precision antithetic-permutation reference (64 pairs per
+/// background row), one JSON line each.
+fn bench_shap(rows: usize) -> Result<()> {
+    use crate::explain::shap::{bench, default_cases, reference, Background, Explainer};
+    let root = if Path::new("models").is_dir() {
+        PathBuf::new()
+    } else {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    };
+    let w = World::load(root.join("worlds/pursuit_open.toml"))?;
+    let m = crate::policy::model::Model::load(root.join("models/pursuit_open"))?;
+    let mut env = Env::new(&w, 1)?;
+    let spec = crate::control::ControllerSpec::parse("policy")?;
+    let mut ctls = super::controllers(&spec, &env, 1, Some(&m), None)?;
+    let prey = w
+        .team_index("prey")
+        .ok_or_else(|| Error::Invalid("no prey team".into()))?;
+    let policy = m.for_team(&env, prey)?;
+    let (mut rec, mut obs, mut acts) = (Vec::new(), Vec::new(), vec![Vec::new(); w.teams.len()]);
+    for _ in 0..300 {
+        env.observe(prey, &mut obs);
+        rec.extend_from_slice(&obs);
+        crate::control::act_all(&mut ctls, &mut env, &mut acts)?;
+        let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+        env.step(&refs)?;
+    }
+    let d = env.obs_len();
+    let bg = Background::sample(&rec, d, 100, 1)?;
+    let x = Background::sample(&rec, d, rows, 2)?;
+    let ex = Explainer::new(&policy.actor, &bg)?;
+    let reference = reference(&ex, x.data(), 64)?;
+    for r in bench(&ex, x.data(), &reference, &default_cases(d))? {
+        println!(
+            "{}",
+            serde_json::json!({"what": "shap", "model": "models/pursuit_open", "team": "prey", "result": r})
+        );
+    }
     Ok(())
 }
