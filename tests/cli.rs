@@ -324,3 +324,111 @@ fn explain_shap_on_a_pytorch_mlp_writes_exact_values() {
         "--rows",
     );
 }
+
+#[test]
+fn explain_commands_write_their_figures_from_the_shipped_models() {
+    let dir = common::tempdir();
+    let run = |args: &[&str], files: &[&str]| -> serde_json::Value {
+        let out = dir.path().join(args[0]);
+        let mut all = vec!["explain"];
+        all.extend_from_slice(args);
+        all.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        let o = swarmlens(&all);
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        for f in files {
+            assert!(out.join(f).exists(), "{args:?}: {f} missing");
+        }
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let s = run(
+        &[
+            "sgm",
+            "--model",
+            "models/pursuit_open",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--step",
+            "20",
+            "--grid",
+            "40",
+        ],
+        &["arm.png", "arm.csv", "sgm.png", "sgm.csv"],
+    );
+    assert!(
+        s["sgm_near_boundary"].as_f64().unwrap() > 0.0
+            && s["sgm_elsewhere"].as_f64().unwrap() > 0.0
+    );
+    let s = run(
+        &[
+            "voronoi",
+            "--model",
+            "models/pursuit_open",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--seeds",
+            "2",
+            "--steps",
+            "130",
+        ],
+        &["voronoi.png", "voronoi.csv"],
+    );
+    assert!(s["steady_80_120"]["mean"].as_f64().unwrap() > 0.0);
+    run(
+        &[
+            "critic",
+            "--model",
+            "models/assembly",
+            "--world",
+            "worlds/star_assembly.toml",
+            "--seeds",
+            "2",
+            "--steps",
+            "20",
+            "--step",
+            "10,20",
+            "--grid",
+            "30",
+        ],
+        &[
+            "critic_in_out.png",
+            "critic_step10.png",
+            "critic_step20.png",
+        ],
+    );
+    let s = run(
+        &[
+            "confined",
+            "--model",
+            "models/pursuit_walled",
+            "--world",
+            "worlds/pursuit_walled.toml",
+            "--steps",
+            "12",
+            "--step",
+            "10",
+            "--grid",
+            "30",
+        ],
+        &["confined_critic.png", "confined_values.csv"],
+    );
+    let f = s["fraction_critic_above_wall_value"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&f));
+    // a model of one task in a world of another is refused
+    assert_bad_input(
+        &[
+            "explain",
+            "arm",
+            "--model",
+            "models/assembly",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--out",
+            dir.path().join("x").to_str().unwrap(),
+        ],
+        "model.json",
+    );
+}
