@@ -4,7 +4,7 @@ use crate::control::{act_all, Controller, ControllerSpec};
 use crate::error::{Error, Result};
 use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec, Map};
 use crate::explain::probe::ProbeState;
-use crate::explain::report::{in_out_stats, markers};
+use crate::explain::report::{in_out_stats, markers, top_cells_boundary_distance};
 use crate::explain::voronoi::{boundary_distance, edges};
 use crate::io::{create_dir, write_atomic};
 use crate::plot::{heatmap, line_plot, Extent, HeatMap, LinePlot, Series};
@@ -588,7 +588,7 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     };
     let horizon = a.steps.max(*map_steps.iter().max().unwrap_or(&0));
     let every = 10u64;
-    let mut series: Vec<Vec<[f64; 4]>> = Vec::new();
+    let mut series: Vec<Vec<[f64; 5]>> = Vec::new();
     let mut maps = serde_json::Map::new();
     for k in 0..a.seeds {
         let seed = a.seed + k;
@@ -614,8 +614,11 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
                 };
                 let map = arm(&s.env, &snap, &policy, &spec)?;
                 if t % every == 0 {
-                    if let Some(st) = in_out_stats(&map, &snap) {
-                        row.push(st);
+                    if let (Some(st), Some(d)) = (
+                        in_out_stats(&map, &snap),
+                        top_cells_boundary_distance(&map, &snap),
+                    ) {
+                        row.push([st[0], st[1], st[2], st[3], d]);
                     }
                 }
                 if k == 0 && map_steps.contains(&t) {
@@ -647,6 +650,7 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         "out_shape_mean",
         "in_shape_top10",
         "out_shape_top10",
+        "top10_cells_boundary_distance_m",
     ];
     let mut csv = String::from("step");
     for nm in names {
@@ -659,11 +663,11 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         "Q(o, pi(o))",
     );
     let x: Vec<f64> = (0..n).map(|k| (k as u64 * every) as f64).collect();
-    let mut bands = vec![(Vec::new(), Vec::new(), Vec::new()); 4];
+    let mut bands = vec![(Vec::new(), Vec::new(), Vec::new()); names.len()];
     let mut always_above = true;
     for k in 0..n {
         let _ = write!(csv, "{}", k as u64 * every);
-        for j in 0..4 {
+        for j in 0..names.len() {
             let (m, l, h) = mean_ci(&series.iter().map(|r| r[k][j]).collect::<Vec<_>>());
             let _ = write!(csv, ",{m:.6},{l:.6},{h:.6}");
             bands[j].0.push(m);
@@ -673,14 +677,19 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         always_above &= bands[0].0[k] > bands[1].0[k];
         csv.push('\n');
     }
-    for (j, (m, l, h)) in bands.into_iter().enumerate() {
+    let dist = &bands[4].0;
+    let (first, last) = (
+        dist.first().copied().unwrap_or(f64::NAN),
+        dist.last().copied().unwrap_or(f64::NAN),
+    );
+    for (j, (m, l, h)) in bands.into_iter().enumerate().take(4) {
         plot.series
             .push(Series::new(names[j], x.clone(), m).with_band(l, h));
     }
     write_atomic(a.out.join("critic_in_out.csv"), csv.as_bytes())?;
     line_plot(a.out.join("critic_in_out.png"), &plot)?;
     Ok(
-        serde_json::json!({"what": "critic", "seeds": a.seeds, "noise": a.noise, "maps": maps, "in_shape_mean_above_out_shape_at_every_step": always_above}),
+        serde_json::json!({"what": "critic", "seeds": a.seeds, "noise": a.noise, "maps": maps, "in_shape_mean_above_out_shape_at_every_step": always_above, "top10_cells_boundary_distance_first_m": first, "top10_cells_boundary_distance_last_m": last}),
     )
 }
 

@@ -279,3 +279,45 @@ pub fn run_example(
         }
     }
 }
+
+/// Mean distance to the shape's outline of the top 10% critic cells inside the shape (assembly), in m.
+pub fn top_cells_boundary_distance(map: &Map, snap: &Snapshot) -> Option<f64> {
+    let Task::Assembly(a) = &snap.task else {
+        return None;
+    };
+    let outline = a.shape().outline();
+    let mut cells: Vec<([f64; 2], f64)> = map
+        .centers()
+        .into_iter()
+        .zip(map.values.iter().copied())
+        .filter(|(c, _)| a.shape().is_inside(*c))
+        .collect();
+    if cells.is_empty() || outline.is_empty() {
+        return None;
+    }
+    cells.sort_by(|x, y| y.1.total_cmp(&x.1));
+    let n = (cells.len() / 10).max(1);
+    let seg = |p: [f64; 2], s: &[[f64; 2]; 2]| {
+        let (a, b) = (s[0], s[1]);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let l2 = d[0] * d[0] + d[1] * d[1];
+        let t = if l2 > 0.0 {
+            (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        ((p[0] - a[0] - t * d[0]).powi(2) + (p[1] - a[1] - t * d[1]).powi(2)).sqrt()
+    };
+    Some(
+        cells[..n]
+            .iter()
+            .map(|(c, _)| {
+                outline
+                    .iter()
+                    .map(|s| seg(*c, s))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .sum::<f64>()
+            / n as f64,
+    )
+}
