@@ -111,6 +111,9 @@ pub struct ExplainArgs {
     /// Remove a team from the world first.
     #[arg(long)]
     pub without_team: Option<String>,
+    /// Team sizes `TEAM=N` replacing the world's (e.g. `prey=100`), repeatable.
+    #[arg(long = "count")]
+    pub counts: Vec<String>,
     /// SHAP: explain this PyTorch `nn.Sequential` (safetensors) instead of a model's actor.
     #[arg(long)]
     pub mlp: Option<PathBuf>,
@@ -173,6 +176,25 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
     let mut world = World::load(a.world_path()?)?;
     if let Some(t) = &a.without_team {
         world = world.without_team(t);
+    }
+    for c in &a.counts {
+        let (t, n) = c.split_once('=').ok_or_else(|| {
+            Error::input(
+                "--count",
+                "command line",
+                "count",
+                format!("{c:?} is not TEAM=N"),
+            )
+        })?;
+        let n: usize = n.trim().parse().map_err(|_| {
+            Error::input(
+                "--count",
+                "command line",
+                t,
+                format!("{n:?} is not a count"),
+            )
+        })?;
+        world.set_team_count(t.trim(), n)?;
     }
     if a.ratio != 1.0 {
         if !(a.ratio.is_finite() && a.ratio > 0.0) {

@@ -420,6 +420,26 @@ impl World {
         }
     }
 
+    /// Set the size of team `team` to `count` robots (its first population takes them all, the others none).
+    pub fn set_team_count(&mut self, team: &str, count: usize) -> Result<()> {
+        let mut first = true;
+        for p in &mut self.populations {
+            if p.spec.team == team {
+                p.spec.count = if first { count } else { 0 };
+                first = false;
+            }
+        }
+        if first {
+            return Err(Error::input(
+                &self.file,
+                "populations",
+                "team",
+                format!("no team {team:?}"),
+            ));
+        }
+        Ok(())
+    }
+
     /// A copy of this world without the populations of team `team` (e.g. the predators removed).
     pub fn without_team(&self, team: &str) -> World {
         let mut spec = self.spec.clone();
