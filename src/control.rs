@@ -161,12 +161,36 @@ pub fn builtin(
     }
 }
 
-/// One controller per team of `env` from a `--controller` value.
-pub fn build(spec: &ControllerSpec, env: &Env, seed: u64) -> Result<Vec<Box<dyn Controller>>> {
+/// One controller per team of `env` from a `--controller` value: `policy` takes the team's network from
+/// `model` (its layouts checked against the world), everything else is a [`builtin`] controller (the
+/// rule-based ones with `baselines`' parameters, defaults when `None`).
+pub fn build(
+    spec: &ControllerSpec,
+    env: &Env,
+    seed: u64,
+    model: Option<&crate::policy::model::Model>,
+    baselines: Option<&crate::baseline::BaselineConfig>,
+) -> Result<Vec<Box<dyn Controller>>> {
     spec.names(env)?
         .iter()
         .enumerate()
-        .map(|(t, n)| builtin(n, t, seed, None))
+        .map(|(t, n)| -> Result<Box<dyn Controller>> {
+            if n == "policy" {
+                let m = model.ok_or_else(|| {
+                    Error::input(
+                        "--model",
+                        "command line",
+                        "model",
+                        "the policy controller needs --model DIR",
+                    )
+                })?;
+                Ok(Box::new(crate::policy::model::PolicyController::new(
+                    m.for_team(env, t)?,
+                )))
+            } else {
+                builtin(n, t, seed, baselines)
+            }
+        })
         .collect()
 }
 

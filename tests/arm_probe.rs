@@ -90,7 +90,7 @@ fn a_probe_on_a_removed_robot_with_its_state_sees_what_that_robot_saw() {
             env.observe(t, &mut real);
             let d = env.obs_len();
             for (row, &i) in env.members(t).iter().enumerate().step_by(7) {
-                let reduced = snap.without(i, env.sim().arena());
+                let reduced = snap.without(i);
                 let ghost = GhostWorld {
                     snapshot: reduced,
                     ..GhostWorld::new(&env, &snap, t).unwrap()

@@ -360,7 +360,7 @@ fn controllers_are_known_by_name_with_a_config() {
         .to_string();
     assert!(err.contains("vicsek") && err.contains("boids"), "{err}");
     let spec = control::ControllerSpec::parse("prey=couzin,predator=zero").unwrap();
-    let ctls = control::build(&spec, &env, 1).unwrap();
+    let ctls = control::build(&spec, &env, 1, None, None).unwrap();
     assert_eq!(ctls.len(), 2);
 }
 

@@ -294,7 +294,7 @@ fn bench_arm(what: &str) -> Result<()> {
     let m = crate::policy::model::Model::load(root.join(model))?;
     let mut env = Env::new(&w, 1)?;
     let spec = crate::control::ControllerSpec::parse("policy")?;
-    let mut ctls = super::controllers(&spec, &env, 1, Some(&m), None)?;
+    let mut ctls = crate::control::build(&spec, &env, 1, Some(&m), None)?;
     let mut acts = vec![Vec::new(); w.teams.len()];
     for _ in 0..80 {
         crate::control::act_all(&mut ctls, &mut env, &mut acts)?;
@@ -343,7 +343,7 @@ fn bench_shap(rows: usize) -> Result<()> {
     let m = crate::policy::model::Model::load(root.join("models/pursuit_open"))?;
     let mut env = Env::new(&w, 1)?;
     let spec = crate::control::ControllerSpec::parse("policy")?;
-    let mut ctls = super::controllers(&spec, &env, 1, Some(&m), None)?;
+    let mut ctls = crate::control::build(&spec, &env, 1, Some(&m), None)?;
     let prey = w
         .team_index("prey")
         .ok_or_else(|| Error::Invalid("no prey team".into()))?;

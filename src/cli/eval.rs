@@ -88,7 +88,7 @@ pub fn run_episodes(a: &EvalArgs) -> Result<(Vec<String>, Curves, Env)> {
     for k in 0..a.episodes {
         env.reset(a.seed + k)?;
         let mut ctls =
-            super::controllers(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?;
+            crate::control::build(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?;
         let mut acts = vec![Vec::new(); env.team_names().len()];
         let mut ep = vec![env.metrics()];
         for _ in 0..steps {

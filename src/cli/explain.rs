@@ -2,15 +2,17 @@
 
 use crate::control::{act_all, Controller, ControllerSpec};
 use crate::error::{Error, Result};
-use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec, Map};
+use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec};
 use crate::explain::probe::ProbeState;
-use crate::explain::report::{in_out_stats, markers, top_cells_boundary_distance};
-use crate::explain::voronoi::{boundary_distance, edges};
+use crate::explain::report::{
+    draw_map as draw, in_out_stats, predators, top_cells_boundary_distance,
+};
+use crate::explain::voronoi::boundary_distance;
 use crate::io::{create_dir, write_atomic};
-use crate::plot::{heatmap, line_plot, Extent, HeatMap, LinePlot, Series};
+use crate::plot::{line_plot, LinePlot, Series};
 use crate::policy::model::Model;
 use crate::stats::mean_ci;
-use crate::task::{Env, ObsSettings, Snapshot, Task};
+use crate::task::{Env, ObsSettings};
 use crate::world::World;
 use clap::{Args, ValueEnum};
 use rand::SeedableRng;
@@ -254,7 +256,7 @@ fn controllers(a: &ExplainArgs, s: &Setup, seed: u64) -> Result<Vec<Box<dyn Cont
         .as_deref()
         .map(crate::baseline::BaselineConfig::load)
         .transpose()?;
-    super::controllers(
+    crate::control::build(
         &ControllerSpec::parse(&a.controller)?,
         &s.env,
         seed,
@@ -274,60 +276,6 @@ fn step_env(env: &mut Env, ctls: &mut [Box<dyn Controller>], still: Option<usize
     let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
     env.step(&refs)?;
     Ok(())
-}
-
-fn predators(snap: &Snapshot, env: &Env) -> Vec<[f64; 2]> {
-    let pred = env.team_names().iter().position(|t| t == "predator");
-    (0..snap.teams.len())
-        .filter(|&i| Some(snap.teams[i]) == pred)
-        .map(|i| snap.state.positions[i])
-        .collect()
-}
-
-fn draw(
-    path: PathBuf,
-    map: &Map,
-    snap: &Snapshot,
-    env: &Env,
-    title: &str,
-    label: &str,
-    trails: Vec<Vec<[f64; 2]>>,
-) -> Result<()> {
-    let [x0, x1, y0, y1] = map.extent;
-    let mut h = HeatMap::new(
-        map.values.clone(),
-        map.nx,
-        map.ny,
-        Extent::new(x0, x1, y0, y1),
-    );
-    h.title = title.to_string();
-    h.x_label = "x (m)".into();
-    h.y_label = "y (m)".into();
-    h.value_label = label.into();
-    let finite: Vec<f64> = map
-        .values
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .collect();
-    if let (Some(lo), Some(hi)) = (
-        finite.iter().copied().reduce(f64::min),
-        finite.iter().copied().reduce(f64::max),
-    ) {
-        if hi > lo {
-            h.contour_levels = (1..5).map(|k| lo + (hi - lo) * k as f64 / 5.0).collect();
-        }
-    }
-    h.markers = markers(snap, env);
-    let preds = predators(snap, env);
-    if preds.len() >= 2 {
-        h.voronoi = edges(env.sim().arena(), &preds);
-    }
-    if let Task::Assembly(a) = &snap.task {
-        h.outline = a.shape().outline();
-    }
-    h.trajectories = trails;
-    heatmap(path, &h)
 }
 
 fn channel(a: &ExplainArgs, s: &Setup) -> Result<ArmOutput> {

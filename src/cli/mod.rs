@@ -174,36 +174,3 @@ pub fn run(cli: Cli) -> Result<()> {
         } => crate::train::export(&config, &out, &dir),
     }
 }
-
-/// One controller per team of `env` from a `--controller` value: `policy` takes the team's network from
-/// `model` (its layouts checked against the world), everything else is a built-in controller (the rule-based
-/// ones with `baselines`' parameters).
-pub fn controllers(
-    spec: &crate::control::ControllerSpec,
-    env: &Env,
-    seed: u64,
-    model: Option<&crate::policy::model::Model>,
-    baselines: Option<&crate::baseline::BaselineConfig>,
-) -> Result<Vec<Box<dyn crate::control::Controller>>> {
-    spec.names(env)?
-        .iter()
-        .enumerate()
-        .map(|(t, n)| -> Result<Box<dyn crate::control::Controller>> {
-            if n == "policy" {
-                let m = model.ok_or_else(|| {
-                    Error::input(
-                        "--model",
-                        "command line",
-                        "model",
-                        "the policy controller needs --model DIR",
-                    )
-                })?;
-                Ok(Box::new(crate::policy::model::PolicyController::new(
-                    m.for_team(env, t)?,
-                )))
-            } else {
-                crate::control::builtin(n, t, seed, baselines)
-            }
-        })
-        .collect()
-}

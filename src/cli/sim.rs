@@ -51,7 +51,7 @@ pub fn run(a: &SimArgs) -> Result<()> {
         .as_deref()
         .map(crate::baseline::BaselineConfig::load)
         .transpose()?;
-    let mut ctls = super::controllers(&spec, &env, seed, model.as_ref(), baselines.as_ref())?;
+    let mut ctls = crate::control::build(&spec, &env, seed, model.as_ref(), baselines.as_ref())?;
     let n = env.sim().len();
     let dt = env.sim().physics().dt;
     let names = env.task().metric_names();

@@ -146,7 +146,7 @@ impl GhostWorld {
 
 impl Snapshot {
     /// The same snapshot with agent `i` removed (its occupancy too), e.g. to place a probe where it was.
-    pub fn without(&self, i: usize, arena: crate::world::Arena) -> Snapshot {
+    pub fn without(&self, i: usize) -> Snapshot {
         let mut s = self.clone();
         s.state.positions.remove(i);
         s.state.velocities.remove(i);
@@ -156,7 +156,6 @@ impl Snapshot {
             a.update_occupancy(&s.state.positions);
             s.occupied = a.occupied().to_vec();
         }
-        let _ = arena;
         s
     }
 }

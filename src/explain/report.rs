@@ -69,6 +69,64 @@ pub fn markers(snap: &Snapshot, env: &Env) -> Vec<Marker> {
         .collect()
 }
 
+/// Positions of the predators of a snapshot (the team named `predator`).
+pub fn predators(snap: &Snapshot, env: &Env) -> Vec<[f64; 2]> {
+    let pred = env.team_names().iter().position(|t| t == "predator");
+    (0..snap.teams.len())
+        .filter(|&i| Some(snap.teams[i]) == pred)
+        .map(|i| snap.state.positions[i])
+        .collect()
+}
+
+/// Draw `map` over the snapshot's arena as a heat map: contour lines at 4 levels, the agents, the
+/// predators' Voronoi edges, the target shape's outline and `trails` (polylines; NaN points break them).
+#[allow(clippy::too_many_arguments)]
+pub fn draw_map(
+    path: std::path::PathBuf,
+    map: &Map,
+    snap: &Snapshot,
+    env: &Env,
+    title: &str,
+    label: &str,
+    trails: Vec<Vec<[f64; 2]>>,
+) -> Result<()> {
+    let [x0, x1, y0, y1] = map.extent;
+    let mut h = HeatMap::new(
+        map.values.clone(),
+        map.nx,
+        map.ny,
+        Extent::new(x0, x1, y0, y1),
+    );
+    h.title = title.to_string();
+    h.x_label = "x (m)".into();
+    h.y_label = "y (m)".into();
+    h.value_label = label.into();
+    let finite: Vec<f64> = map
+        .values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    if let (Some(lo), Some(hi)) = (
+        finite.iter().copied().reduce(f64::min),
+        finite.iter().copied().reduce(f64::max),
+    ) {
+        if hi > lo {
+            h.contour_levels = (1..5).map(|k| lo + (hi - lo) * k as f64 / 5.0).collect();
+        }
+    }
+    h.markers = markers(snap, env);
+    let preds = predators(snap, env);
+    if preds.len() >= 2 {
+        h.voronoi = super::voronoi::edges(env.sim().arena(), &preds);
+    }
+    if let Task::Assembly(a) = &snap.task {
+        h.outline = a.shape().outline();
+    }
+    h.trajectories = trails;
+    heatmap(path, &h)
+}
+
 /// Run `model` in `world` for `steps` steps from `seed`, writing into `out`: ARMs (`output` of team `team`)
 /// at `map_steps`, `stats.png`/`stats.csv` (assembly: critic in/out-shape statistics every 10 steps;
 /// pursuit: the task metrics), `run.gif`, `summary.json`. Returns the summary.
@@ -138,17 +196,16 @@ pub fn run_report(
                 }
             }
             if is_map {
-                let mut h = HeatMap::new(map.values.clone(), map.nx, map.ny, extent);
-                h.title = format!("{output} ARM at step {t} (t = {:.1} s)", t as f64 * 0.1);
-                h.x_label = "x (m)".into();
-                h.y_label = "y (m)".into();
-                h.value_label = output.into();
-                h.markers = markers(&snap, &env);
-                if let Task::Assembly(a) = &snap.task {
-                    h.outline = a.shape().outline();
-                }
                 let name = format!("arm_{output}_step{t}.png");
-                heatmap(out.join(&name), &h)?;
+                draw_map(
+                    out.join(&name),
+                    &map,
+                    &snap,
+                    &env,
+                    &format!("{output} ARM at step {t} (t = {:.1} s)", t as f64 * 0.1),
+                    output,
+                    Vec::new(),
+                )?;
                 write_atomic(
                     out.join(format!("arm_{output}_step{t}.csv")),
                     map.to_csv().as_bytes(),

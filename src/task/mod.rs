@@ -173,6 +173,7 @@ pub struct Env {
     actions: Vec<[f64; 2]>,
     rewards: Vec<f64>,
     potentials: Vec<f64>,
+    prev_potentials: Vec<f64>,
     scratch: Scratch,
 }
 
@@ -274,6 +275,7 @@ impl Env {
             actions: vec![[0.0; 2]; n],
             rewards: vec![0.0; n],
             potentials: vec![0.0; n],
+            prev_potentials: vec![0.0; n],
             scratch: Scratch::default(),
         };
         env.reset(seed)?;
@@ -506,7 +508,7 @@ impl Env {
             }
         }
         let contacts = self.sim.step(&self.actions)?.clone();
-        let old_potentials = self.potentials.clone();
+        std::mem::swap(&mut self.potentials, &mut self.prev_potentials);
         self.refresh();
         self.rewards.fill(0.0);
         match &self.task {
@@ -522,7 +524,7 @@ impl Env {
                 for (i, (r, (phi, old))) in self
                     .rewards
                     .iter_mut()
-                    .zip(self.potentials.iter().zip(&old_potentials))
+                    .zip(self.potentials.iter().zip(&self.prev_potentials))
                     .enumerate()
                 {
                     *r = a.reward(
