@@ -90,6 +90,15 @@ pub struct TrainConfig {
     /// Observation slots masked (zeroed in training and evaluation) per team, by layout pattern.
     #[serde(default)]
     pub mask: BTreeMap<String, Vec<String>>,
+    /// Teams that do not learn but act with a trained model's policy (team name -> model directory,
+    /// relative to the config), deterministically (no exploration). A team neither learning nor frozen acts
+    /// with a zero action.
+    #[serde(default)]
+    pub frozen: BTreeMap<String, PathBuf>,
+    /// Also write the model directory every this many episodes into `DIR/snapshots/epNNNNN/` (for choosing
+    /// a snapshot on validation seeds afterwards); 0 or absent: none.
+    #[serde(default)]
+    pub snapshot_every: u64,
 }
 
 impl TrainConfig {
@@ -129,6 +138,7 @@ pub struct Trainer {
     pub learners: Vec<Option<Learner>>,
     buffers: Vec<Replay>,
     masks: Vec<Vec<usize>>,
+    frozen: Vec<Option<std::sync::Arc<crate::policy::model::TeamPolicy>>>,
     rng: ChaCha8Rng,
     /// Counters.
     pub counters: Counters,
@@ -236,6 +246,25 @@ impl Trainer {
                 return Err(bad("mask", format!("unknown team {k:?}")));
             }
         }
+        let mut frozen = vec![None; world.teams.len()];
+        for (name, dir) in &cfg.frozen {
+            let t = world
+                .team_index(name)
+                .ok_or_else(|| bad("frozen", format!("unknown team {name:?}")))?;
+            if learners[t].is_some() {
+                return Err(bad(
+                    "frozen",
+                    format!("team {name:?} is frozen but also learns: list the learning teams in `teams`"),
+                ));
+            }
+            let dir = if dir.is_absolute() {
+                dir.clone()
+            } else {
+                base.join(dir)
+            };
+            let model = crate::policy::model::Model::load(&dir)?;
+            frozen[t] = Some(model.for_team(env, t)?);
+        }
         rng.set_stream(1);
         let counters = Counters {
             episode: 0,
@@ -252,6 +281,7 @@ impl Trainer {
             learners,
             buffers,
             masks,
+            frozen,
             rng,
             counters,
         })
@@ -381,7 +411,10 @@ impl Trainer {
     /// Exploring actions of team `t` for `rows` observations.
     fn act(&mut self, t: usize, obs: &[f32], rows: usize, eps: f64) -> Result<Vec<f32>> {
         let Some(l) = &self.learners[t] else {
-            return Ok(vec![0.0; 2 * rows]);
+            return match &self.frozen[t] {
+                Some(p) => p.act(obs, rows),
+                None => Ok(vec![0.0; 2 * rows]),
+            };
         };
         let mut a = l.actor.forward_rows(obs, rows)?;
         let noise = self.cfg.explore.noise;
@@ -532,7 +565,24 @@ impl Trainer {
         let single = self.world.teams.len() == 1;
         let mut teams = serde_json::Map::new();
         for (t, name) in self.world.teams.iter().enumerate() {
-            let Some(l) = &self.learners[t] else { continue };
+            let (actor, critic, mask, frozen_from) = match (&self.learners[t], &self.frozen[t]) {
+                (Some(l), _) => (
+                    &l.actor,
+                    &l.critic,
+                    self.masks[t]
+                        .iter()
+                        .map(|&i| env.obs_layout(t).slots[i].name.clone())
+                        .collect::<Vec<String>>(),
+                    None,
+                ),
+                (None, Some(p)) => (
+                    &p.actor,
+                    &p.critic,
+                    p.mask.clone(),
+                    self.cfg.frozen.get(name).map(|d| d.display().to_string()),
+                ),
+                (None, None) => continue,
+            };
             let (af, cf) = if single {
                 (
                     "actor.safetensors".to_string(),
@@ -544,21 +594,18 @@ impl Trainer {
                     format!("critic_{name}.safetensors"),
                 )
             };
-            l.actor.save(dir.join(&af))?;
-            l.critic.save(dir.join(&cf))?;
-            let mask: Vec<String> = self.masks[t]
-                .iter()
-                .map(|&i| env.obs_layout(t).slots[i].name.clone())
-                .collect();
-            teams.insert(
-                name.clone(),
-                serde_json::json!({
-                    "actor": af, "critic": cf,
-                    "actor_net": l.actor.spec, "critic_net": l.critic.spec,
-                    "obs_layout": env.obs_layout(t), "action_layout": env.action_layout(t),
-                    "mask": mask,
-                }),
-            );
+            actor.save(dir.join(&af))?;
+            critic.save(dir.join(&cf))?;
+            let mut entry = serde_json::json!({
+                "actor": af, "critic": cf,
+                "actor_net": actor.spec, "critic_net": critic.spec,
+                "obs_layout": env.obs_layout(t), "action_layout": env.action_layout(t),
+                "mask": mask,
+            });
+            if let Some(from) = frozen_from {
+                entry["frozen_from"] = from.into();
+            }
+            teams.insert(name.clone(), entry);
         }
         let shaping = match &self.world.spec.task {
             Some(crate::task::TaskSpec::Assembly(a)) if a.shaping != 0.0 => {
@@ -662,6 +709,12 @@ pub fn run(config: &Path, out: &Path, resume: bool) -> Result<()> {
         ));
         bar.inc(1);
         last = row.metrics.clone();
+        if tr.cfg.snapshot_every > 0 && tr.counters.episode % tr.cfg.snapshot_every == 0 {
+            let snap = out
+                .join("snapshots")
+                .join(format!("ep{:05}", tr.counters.episode));
+            tr.save_model(&snap, metrics_json(names, &row.metrics))?;
+        }
         if tr.counters.episode % tr.cfg.checkpoint_every == 0 || tr.counters.episode == total {
             write_atomic(&log_path, log.as_bytes())?;
             tr.save_checkpoint(&ck)?;
@@ -669,13 +722,19 @@ pub fn run(config: &Path, out: &Path, resume: bool) -> Result<()> {
     }
     bar.finish();
     write_atomic(&log_path, log.as_bytes())?;
-    let fm: serde_json::Map<String, serde_json::Value> = names
-        .iter()
-        .zip(&last)
-        .map(|(k, v)| (k.to_string(), (*v).into()))
-        .collect();
-    tr.save_model(&out.join("model"), serde_json::Value::Object(fm))?;
+    tr.save_model(&out.join("model"), metrics_json(names, &last))?;
     plot_log(&log_path, &out.join("learning_curve.png"))
+}
+
+/// A JSON object of named metric values.
+fn metrics_json(names: &[&str], values: &[f64]) -> serde_json::Value {
+    serde_json::Value::Object(
+        names
+            .iter()
+            .zip(values)
+            .map(|(k, v)| (k.to_string(), (*v).into()))
+            .collect(),
+    )
 }
 
 /// Write the latest checkpoint of the run in `out` as a model directory `dir` (no training).
