@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Choose the model snapshot of a training run on validation seeds, and copy it out as the model.
+
+Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--install]
+
+NAME is assembly, pursuit_open or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
+`snapshot_every` set (RUN_DIR/snapshots/epNNNNN/ plus the final RUN_DIR/model/). Every snapshot is run with
+`swarmlens eval` on the validation seeds SEED..SEED+EPISODES-1 -- disjoint from the test seeds 1000-1009 that
+scripts/evaluate_models.sh reports, so the selection does not see the test episodes -- and scored by the
+issue's behaviour targets for the model:
+
+- assembly: star and letter B (training shapes; the left-out hexagon is never looked at): targets coverage
+  >= 0.8 and reward collisions < 0.05 per robot-step on each; tie-break: mean coverage.
+- pursuit_open: final polarisation >= 0.7 and nearest-prey distance <= 0.75 of its start with predators;
+  polarisation >= 0.7 and nearest-prey distance within 10% of step 50 without; tie-break: the sum of the
+  two polarisations.
+- pursuit_walled: milling >= 0.4 and wall contacts < 1% of prey-steps, with and without predators;
+  tie-break: the sum of the two millings.
+
+The snapshot meeting most targets (on the validation means) wins; ties go to the tie-break. The table of
+every snapshot is written to RUN_DIR/selection.csv and the choice to RUN_DIR/selection.json; with
+--install the chosen directory is copied over models/NAME (keeping its train.toml, README.md, eval/ and
+other files that are not the model's own).
+"""
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BIN = os.path.join(ROOT, "target", "release", "swarmlens")
+
+
+def evaluate(model, world, episodes, seed, extra, tmp):
+    out = os.path.join(tmp, "eval")
+    cmd = [BIN, "eval", "--model", model, "--world", os.path.join(ROOT, world),
+           "--episodes", str(episodes), "--seed", str(seed), "--out", out] + extra
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def m(summary, section, key):
+    return summary[section][key]["mean"]
+
+
+def score(name, model, episodes, seed, tmp):
+    """(targets met, tie-break, row of figures) for one model directory."""
+    if name == "assembly":
+        row, met, tie = {}, 0, 0.0
+        for w in ("star_assembly", "letter_b_assembly"):
+            s = evaluate(model, f"worlds/{w}.toml", episodes, seed, ["--steps", "300"], tmp)
+            cov = m(s, "final", "coverage")
+            col = m(s, "derived", "reward_collisions_per_robot_step")
+            row[f"{w}_coverage"] = cov
+            row[f"{w}_reward_collisions"] = col
+            met += (cov >= 0.8) + (col < 0.05)
+            tie += cov
+        return met, tie, row
+    world = f"worlds/{name}.toml"
+    full = evaluate(model, world, episodes, seed, [], tmp)
+    alone = evaluate(model, world, episodes, seed, ["--without-team", "predator"], tmp)
+    if name == "pursuit_open":
+        row = {
+            "polarisation": m(full, "final", "polarisation"),
+            "nnd_final_over_start": m(full, "derived", "nearest_prey_distance_final_over_start"),
+            "no_predators_polarisation": m(alone, "final", "polarisation"),
+            "no_predators_nnd_final_over_step50":
+                m(alone, "derived", "nearest_prey_distance_final_over_step50"),
+        }
+        met = ((row["polarisation"] >= 0.7) + (row["nnd_final_over_start"] <= 0.75)
+               + (row["no_predators_polarisation"] >= 0.7)
+               + (abs(row["no_predators_nnd_final_over_step50"] - 1.0) <= 0.1))
+        return met, row["polarisation"] + row["no_predators_polarisation"], row
+    if name == "pursuit_walled":
+        row = {
+            "milling": m(full, "mean_over_steps", "milling"),
+            "wall_contacts_per_prey_step": m(full, "derived", "wall_contacts_per_prey_step"),
+            "no_predators_milling": m(alone, "mean_over_steps", "milling"),
+            "no_predators_wall_contacts_per_prey_step":
+                m(alone, "derived", "wall_contacts_per_prey_step"),
+        }
+        met = ((row["milling"] >= 0.4) + (row["wall_contacts_per_prey_step"] < 0.01)
+               + (row["no_predators_milling"] >= 0.4)
+               + (row["no_predators_wall_contacts_per_prey_step"] < 0.01))
+        return met, row["milling"] + row["no_predators_milling"], row
+    sys.exit(f"unknown model name {name!r}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("name")
+    ap.add_argument("run")
+    ap.add_argument("--episodes", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=2000)
+    ap.add_argument("--install", action="store_true")
+    a = ap.parse_args()
+    snaps = os.path.join(a.run, "snapshots")
+    dirs = sorted(os.path.join(snaps, d) for d in os.listdir(snaps)) if os.path.isdir(snaps) else []
+    final = os.path.join(a.run, "model")
+    if os.path.isdir(final):
+        dirs.append(final)
+    if not dirs:
+        sys.exit(f"{a.run}: no snapshots/ and no model/")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for d in dirs:
+            met, tie, row = score(a.name, d, a.episodes, a.seed, tmp)
+            rows.append({"model": os.path.relpath(d, a.run), "targets_met": met, "tie_break": tie, **row})
+            print(json.dumps(rows[-1]), flush=True)
+    best = max(rows, key=lambda r: (r["targets_met"], r["tie_break"]))
+    keys = list(rows[0].keys())
+    with open(os.path.join(a.run, "selection.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    choice = {"chosen": best["model"], "validation_seeds": [a.seed, a.seed + a.episodes - 1],
+              "episodes": a.episodes, "figures": best}
+    with open(os.path.join(a.run, "selection.json"), "w") as f:
+        json.dump(choice, f, indent=2)
+    print("chosen:", json.dumps(choice))
+    if a.install:
+        src = os.path.join(a.run, best["model"])
+        dst = os.path.join(ROOT, "models", a.name)
+        for fname in os.listdir(src):
+            shutil.copy2(os.path.join(src, fname), os.path.join(dst, fname))
+        shutil.copy2(os.path.join(a.run, "selection.csv"), os.path.join(dst, "selection.csv"))
+        shutil.copy2(os.path.join(a.run, "selection.json"), os.path.join(dst, "selection.json"))
+        print("installed", src, "->", dst)
+
+
+if __name__ == "__main__":
+    main()
