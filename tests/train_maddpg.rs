@@ -236,3 +236,77 @@ fn a_model_refuses_a_world_with_another_layout() {
     let e = model.for_team(&env, 0).unwrap_err().to_string();
     assert!(e.contains("robot"), "{e}");
 }
+
+/// The tiny config with its world path made absolute and extra top-level lines, written into `dir`.
+fn tiny_config(
+    dir: &std::path::Path,
+    name: &str,
+    extra: &str,
+    episodes: u64,
+) -> std::path::PathBuf {
+    let base = common::root().join("tests/data/train");
+    let text = std::fs::read_to_string(base.join("tiny.toml")).unwrap();
+    let world = base.join("tiny_walled.toml");
+    let text = text
+        .replace(
+            "world = \"tiny_walled.toml\"",
+            &format!("world = {:?}\n{extra}", world.display().to_string()),
+        )
+        .replace("episodes = 8", &format!("episodes = {episodes}"));
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn snapshots_are_model_directories_and_a_frozen_team_acts_with_its_model() {
+    let dir = common::tempdir();
+    let cfg = tiny_config(dir.path(), "snap.toml", "snapshot_every = 2", 4);
+    let out = dir.path().join("run");
+    swarmlens::train::run(&cfg, &out, false).unwrap();
+    for ep in ["ep00002", "ep00004"] {
+        let m = swarmlens::policy::model::Model::load(out.join("snapshots").join(ep)).unwrap();
+        assert_eq!(m.teams.len(), 2, "{ep}: both teams' policies");
+    }
+    // the last snapshot is the final model
+    let a = std::fs::read(out.join("snapshots/ep00004/actor_predator.safetensors")).unwrap();
+    let b = std::fs::read(out.join("model/actor_predator.safetensors")).unwrap();
+    assert_eq!(a, b);
+    // the prey learn against the predators of that model, frozen
+    let src = out.join("snapshots/ep00002");
+    let frozen = tiny_config(
+        dir.path(),
+        "frozen.toml",
+        &format!(
+            "teams = [\"prey\"]\nfrozen = {{ predator = {:?} }}",
+            src.display().to_string()
+        ),
+        2,
+    );
+    let zero = tiny_config(dir.path(), "zero.toml", "teams = [\"prey\"]", 2);
+    let out2 = dir.path().join("frozen_run");
+    swarmlens::train::run(&frozen, &out2, false).unwrap();
+    assert_eq!(
+        std::fs::read(out2.join("model/actor_predator.safetensors")).unwrap(),
+        std::fs::read(src.join("actor_predator.safetensors")).unwrap(),
+        "the frozen predators are copied unchanged into the model"
+    );
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out2.join("model/model.json")).unwrap())
+            .unwrap();
+    assert!(card["teams"]["predator"]["frozen_from"].is_string());
+    // frozen predators act (unlike a team that neither learns nor is frozen, which acts zero)
+    let mut with = Trainer::new(&frozen).unwrap();
+    let mut without = Trainer::new(&zero).unwrap();
+    let (rw, rz) = (with.episode().unwrap(), without.episode().unwrap());
+    assert_ne!(rw.returns, rz.returns);
+    // a frozen team that also learns is refused
+    let both = tiny_config(
+        dir.path(),
+        "both.toml",
+        &format!("frozen = {{ predator = {:?} }}", src.display().to_string()),
+        2,
+    );
+    let err = Trainer::new(&both).err().expect("must fail").to_string();
+    assert!(err.contains("frozen"), "{err}");
+}
