@@ -3,8 +3,8 @@
 # seeds 1000..1009) and keep each summary in models/NAME/eval/. Usage: scripts/evaluate_models.sh [NAME...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
-bin=target/release/swarmlens
+# the binary: $SWARMLENS_BIN, or target/release/swarmlens built now
+if [ -n "${SWARMLENS_BIN:-}" ]; then bin=$SWARMLENS_BIN; else cargo build --release --quiet; bin=target/release/swarmlens; fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 ev() { # name model world out-label controller [extra...]

@@ -2,6 +2,7 @@
 """Choose the model snapshot of a training run on validation seeds, and copy it out as the model.
 
 Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--install]
+(the binary: $SWARMLENS_BIN, default target/release/swarmlens)
 
 NAME is assembly, pursuit_open or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
 `snapshot_every` set (RUN_DIR/snapshots/epNNNNN/ plus the final RUN_DIR/model/). Every snapshot is run with
@@ -32,7 +33,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BIN = os.path.join(ROOT, "target", "release", "swarmlens")
+BIN = os.environ.get("SWARMLENS_BIN", os.path.join(ROOT, "target", "release", "swarmlens"))
 
 
 def evaluate(model, world, episodes, seed, extra, tmp):
