@@ -15,7 +15,7 @@
 //! focal individual.
 
 use super::neighbours::Neighbours;
-use super::{check, check_range, rotate, unit_or, DriveParams, Flee, Frame, Rule};
+use super::{check, check_range, rotate, unit_or, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -44,6 +44,8 @@ pub struct CouzinParams {
     pub drive: DriveParams,
     /// The predator-avoidance term.
     pub flee: Flee,
+    /// The wall-avoidance term (walled arenas only).
+    pub walls: Walls,
 }
 
 impl Default for CouzinParams {
@@ -57,6 +59,7 @@ impl Default for CouzinParams {
             noise: 0.05,
             drive: DriveParams::default(),
             flee: Flee::default(),
+            walls: Walls::default(),
         }
     }
 }
@@ -107,7 +110,8 @@ impl CouzinParams {
         }
         check(file, t, "noise", self.noise, 0.0, true)?;
         check_range(file, t, "drive.speed", self.drive.speed, 1e-9, 1.0)?;
-        self.flee.validate(file, t)
+        self.flee.validate(file, t)?;
+        self.walls.validate(file, t)
     }
 
     /// The 2002 paper's values in its units (body lengths, seconds) for a regime: r_r = 1, Δr_a = 14,
@@ -130,6 +134,7 @@ impl CouzinParams {
                 gain: 0.0,
                 radius: 0.0,
             },
+            walls: Walls::OFF,
         }
     }
 }

@@ -29,6 +29,16 @@
 //! Threats are the predator team for the prey team of a pursuit world, every other team in a world without
 //! a task, and nobody otherwise. `gain` and `radius` are tuned by [`tune::tune_flee`] on one grid for every
 //! baseline ([`tune::FleeGrid::default`]).
+//!
+//! ## Wall avoidance
+//! None of the papers has walls either (the kinematic settings are periodic or open). In a walled arena every
+//! baseline gets the same term, [`Walls`]: with `g_w` the gap between the robot's surface and wall `w`
+//! (`half_width - |x_c| - r` along the wall's axis `c`) and `n_w` the wall's inward unit normal,
+//! `w = sum_{walls with g_w < distance} (1 - max(g_w, 0) / distance) n_w`, and the direction the robot
+//! steers to is `unit(unit(d_social) + flee.gain * f) + walls.gain * w`. Normalising the social and flee
+//! part first makes the wall term's strength independent of the (tuned) flee gain, so one setting serves
+//! every baseline and every flee gain: the wall term wins once `walls.gain (1 - g / distance) > 1`. On the
+//! torus there are no walls and the term is zero.
 
 pub mod bench;
 pub mod couzin;
@@ -116,6 +126,63 @@ impl Flee {
     }
 }
 
+/// The wall-avoidance term shared by every baseline (see the module docs); zero on the torus.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Walls {
+    /// Weight of the wall vector against the unit social-and-flee direction (0 disables it). Default 3: the
+    /// wall term overrides everything else within two thirds of `distance` of a wall.
+    pub gain: f64,
+    /// Walls closer than this to the robot's surface (m) push it away, with weight `1 - gap / distance`.
+    /// Default 0.3 m (three turning radii of a prey at full speed, 0.5 m/s / 5 rad/s).
+    pub distance: f64,
+}
+
+impl Default for Walls {
+    fn default() -> Self {
+        Walls {
+            gain: 3.0,
+            distance: 0.3,
+        }
+    }
+}
+
+impl Walls {
+    /// No wall avoidance (gain 0).
+    pub const OFF: Walls = Walls {
+        gain: 0.0,
+        distance: 0.3,
+    };
+
+    fn validate(&self, file: &Path, table: &str) -> Result<()> {
+        check(file, table, "walls.gain", self.gain, 0.0, true)?;
+        check(file, table, "walls.distance", self.distance, 0.0, true)
+    }
+
+    /// The wall vector (before the gain) of a robot of radius `radius` at `p`: the sum over the walls whose
+    /// gap to the robot's surface is below `distance` of `(1 - max(gap, 0) / distance)` times the wall's
+    /// inward normal. Zero on the torus, when `gain` is 0, and when `distance` is 0.
+    pub fn vector(&self, arena: Arena, p: [f64; 2], radius: f64) -> [f64; 2] {
+        let mut w = [0.0; 2];
+        let Arena::Walled { half_width } = arena else {
+            return w;
+        };
+        if self.gain == 0.0 || self.distance <= 0.0 {
+            return w;
+        }
+        for c in 0..2 {
+            // the nearer of the two walls across axis c (the other is at least half_width - r away)
+            for side in [1.0, -1.0] {
+                let gap = half_width - side * p[c] - radius;
+                if gap < self.distance {
+                    w[c] -= side * (1.0 - gap.max(0.0) / self.distance);
+                }
+            }
+        }
+        w
+    }
+}
+
 /// How a baseline drives a robot in the Rapier world (shared by every model).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -169,6 +236,7 @@ impl Baseline {
 /// radius = 0.25
 /// eta = 0.3
 /// flee = { gain = 2.0, radius = 0.5 }
+/// walls = { gain = 3.0, distance = 0.3 }
 /// [couzin]
 /// zone_orientation = 0.1
 /// drive = { speed = 0.8 }
@@ -224,6 +292,24 @@ impl BaselineConfig {
         }
     }
 
+    /// The wall-avoidance term of baseline `b`.
+    pub fn walls(&self, b: Baseline) -> Walls {
+        match b {
+            Baseline::Vicsek => self.vicsek.walls,
+            Baseline::Reynolds => self.reynolds.walls,
+            Baseline::Couzin => self.couzin.walls,
+        }
+    }
+
+    /// Set the wall-avoidance term of baseline `b`.
+    pub fn set_walls(&mut self, b: Baseline, w: Walls) {
+        match b {
+            Baseline::Vicsek => self.vicsek.walls = w,
+            Baseline::Reynolds => self.reynolds.walls = w,
+            Baseline::Couzin => self.couzin.walls = w,
+        }
+    }
+
     /// The drive settings of baseline `b`.
     pub fn drive(&self, b: Baseline) -> DriveParams {
         match b {
@@ -251,6 +337,7 @@ impl BaselineConfig {
             self.drive(b),
             self.flee(b),
         )
+        .with_walls(self.walls(b))
     }
 }
 
@@ -270,12 +357,13 @@ pub fn controller_by_name(
     Some(Box::new(c))
 }
 
-/// A baseline acting in the Rapier world through the robots' drives: social rule + flee term, then
-/// [`unicycle_action`] (or [`holonomic_action`]) per member, all members of the team at once.
+/// A baseline acting in the Rapier world through the robots' drives: social rule + flee term + wall term,
+/// then [`unicycle_action`] (or [`holonomic_action`]) per member, all members of the team at once.
 pub struct BaselineController {
     rule: Box<dyn Rule>,
     drive: DriveParams,
     flee: Flee,
+    walls: Walls,
     pos: Vec<[f64; 2]>,
     dir: Vec<[f64; 2]>,
     desired: Vec<[f64; 2]>,
@@ -283,17 +371,25 @@ pub struct BaselineController {
 }
 
 impl BaselineController {
-    /// A controller from a rule, its drive settings and its flee term.
+    /// A controller from a rule, its drive settings and its flee term, with the default wall term
+    /// ([`Walls::default`]; see [`BaselineController::with_walls`]).
     pub fn new(rule: Box<dyn Rule>, drive: DriveParams, flee: Flee) -> Self {
         BaselineController {
             rule,
             drive,
             flee,
+            walls: Walls::default(),
             pos: Vec::new(),
             dir: Vec::new(),
             desired: Vec::new(),
             threats: Vec::new(),
         }
+    }
+
+    /// The same controller with the wall-avoidance term `walls`.
+    pub fn with_walls(mut self, walls: Walls) -> Self {
+        self.walls = walls;
+        self
     }
 
     /// The rule's name.
@@ -362,11 +458,18 @@ impl Controller for BaselineController {
         }
         let turn_rate = self.rule.turn_rate();
         for (k, &i) in members.iter().enumerate() {
+            let robot = &sim.agents()[i].robot;
             let mut d = unit_or(self.desired[k], self.dir[k]);
             let f = self.flee.vector(arena, self.pos[k], &self.threats);
             d[0] += self.flee.gain * f[0];
             d[1] += self.flee.gain * f[1];
-            let robot = &sim.agents()[i].robot;
+            let w = self.walls.vector(arena, self.pos[k], robot.radius);
+            if w != [0.0, 0.0] {
+                // the social and flee part as a unit vector, so that the wall term's weight is absolute
+                d = unit_or(d, self.dir[k]);
+                d[0] += self.walls.gain * w[0];
+                d[1] += self.walls.gain * w[1];
+            }
             let a = match robot.drive {
                 Drive::Unicycle => {
                     unicycle_action(robot, hs[i], vs[i], d, self.drive.speed, turn_rate, dt)

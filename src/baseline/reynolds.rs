@@ -13,7 +13,7 @@
 //! arbitrates with prioritised acceleration allocation; the weighted sum here is the usual simplification.
 
 use super::neighbours::Neighbours;
-use super::{check, check_range, rotate, DriveParams, Flee, Frame, Rule};
+use super::{check, check_range, rotate, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -44,6 +44,8 @@ pub struct ReynoldsParams {
     pub drive: DriveParams,
     /// The predator-avoidance term.
     pub flee: Flee,
+    /// The wall-avoidance term (walled arenas only).
+    pub walls: Walls,
 }
 
 impl Default for ReynoldsParams {
@@ -59,6 +61,7 @@ impl Default for ReynoldsParams {
             noise: 0.0,
             drive: DriveParams::default(),
             flee: Flee::default(),
+            walls: Walls::default(),
         }
     }
 }
@@ -104,7 +107,8 @@ impl ReynoldsParams {
         check_range(file, t, "fov_deg", self.fov_deg, 1e-9, 360.0)?;
         check(file, t, "noise", self.noise, 0.0, true)?;
         check_range(file, t, "drive.speed", self.drive.speed, 1e-9, 1.0)?;
-        self.flee.validate(file, t)
+        self.flee.validate(file, t)?;
+        self.walls.validate(file, t)
     }
 }
 

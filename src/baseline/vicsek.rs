@@ -7,7 +7,7 @@
 //! it and the particle moves `v dt` along it; in the Rapier world the robot turns toward it.
 
 use super::neighbours::Neighbours;
-use super::{check, check_range, DriveParams, Flee, Frame, Rule};
+use super::{check, check_range, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,6 +27,8 @@ pub struct VicsekParams {
     pub drive: DriveParams,
     /// The predator-avoidance term.
     pub flee: Flee,
+    /// The wall-avoidance term (walled arenas only).
+    pub walls: Walls,
 }
 
 impl Default for VicsekParams {
@@ -36,6 +38,7 @@ impl Default for VicsekParams {
             eta: 0.3,
             drive: DriveParams::default(),
             flee: Flee::default(),
+            walls: Walls::default(),
         }
     }
 }
@@ -46,7 +49,8 @@ impl VicsekParams {
         check(file, "vicsek", "radius", self.radius, 0.0, false)?;
         check_range(file, "vicsek", "eta", self.eta, 0.0, std::f64::consts::TAU)?;
         check_range(file, "vicsek", "drive.speed", self.drive.speed, 1e-9, 1.0)?;
-        self.flee.validate(file, "vicsek")
+        self.flee.validate(file, "vicsek")?;
+        self.walls.validate(file, "vicsek")
     }
 }
 

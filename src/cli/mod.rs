@@ -76,6 +76,24 @@ pub enum Command {
         /// The TOML file to write (usable as `--controller-config`).
         #[arg(long)]
         out: PathBuf,
+        /// The starting grid's gains, comma-separated (default: `FleeGrid::default()`).
+        #[arg(long)]
+        gains: Option<String>,
+        /// The starting grid's radii in m, comma-separated (default: `FleeGrid::default()`).
+        #[arg(long)]
+        radii: Option<String>,
+        /// Validation seeds: a list and/or inclusive ranges, e.g. `10001-10005` (the default).
+        #[arg(long)]
+        seeds: Option<String>,
+        /// Steps per episode (default 500).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// At most this many grid extensions toward a best point on the grid's edge (default 4).
+        #[arg(long)]
+        extend: Option<usize>,
+        /// Worker threads (default: rayon's, one per core).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Draw the learning curve of a training log.
     Curve {
@@ -132,7 +150,14 @@ pub fn run(cli: Cli) -> Result<()> {
             world,
             controller_config,
             out,
+            gains,
+            radii,
+            seeds,
+            steps,
+            extend,
+            threads,
         } => {
+            use crate::baseline::tune;
             let w = World::load(&world)?;
             let m = crate::policy::model::Model::load(&model)?;
             let base = controller_config
@@ -140,23 +165,39 @@ pub fn run(cli: Cli) -> Result<()> {
                 .map(crate::baseline::BaselineConfig::load)
                 .transpose()?
                 .unwrap_or_default();
+            let mut s = tune::TuneSettings::default();
+            if let Some(g) = gains {
+                s.grid.gains = tune::parse_list("gains", &g)?;
+            }
+            if let Some(r) = radii {
+                s.grid.radii = tune::parse_list("radii", &r)?;
+            }
+            if let Some(x) = seeds {
+                s.seeds = tune::parse_seeds(&x)?;
+            }
+            s.steps = steps.unwrap_or(s.steps);
+            s.extend = extend.unwrap_or(s.extend);
             let factory =
                 |env: &Env, t: usize, _seed: u64| -> Result<Box<dyn crate::control::Controller>> {
                     Ok(Box::new(crate::policy::model::PolicyController::new(
                         m.for_team(env, t)?,
                     )))
                 };
-            let (cfg, results) = crate::baseline::tune::tune_all(
-                &w,
-                &base,
-                &factory,
-                &crate::baseline::tune::TuneSettings::default(),
-            )?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()
+                .map_err(|e| Error::Invalid(e.to_string()))?;
+            let (cfg, report) = pool.install(|| tune::tune_all(&w, &base, &factory, &s))?;
             let text = toml::to_string(&cfg).map_err(|e| Error::Invalid(e.to_string()))?;
-            crate::io::write_atomic(&out, format!("# Baseline parameters with the predator-avoidance term tuned by `swarmlens tune-baselines`\n# against {} in {} (fewest catches per prey-step, validation seeds 10001-10005).\n{text}", model.display(), world.display()).as_bytes())?;
+            let head = tune::header(
+                &report,
+                &model.display().to_string(),
+                &world.display().to_string(),
+            );
+            crate::io::write_atomic(&out, format!("{head}{text}").as_bytes())?;
             println!(
                 "{}",
-                serde_json::to_string(&results).map_err(|e| Error::Invalid(e.to_string()))?
+                serde_json::to_string(&report).map_err(|e| Error::Invalid(e.to_string()))?
             );
             Ok(())
         }
