@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Choose the model snapshot of a training run on validation seeds, and copy it out as the model.
 
-Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--install]
+Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--install] [--reuse]
 (the binary: $SWARMLENS_BIN, default target/release/swarmlens)
 
 NAME is assembly, pursuit_open or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
@@ -99,6 +99,8 @@ def main():
     ap.add_argument("--episodes", type=int, default=5)
     ap.add_argument("--seed", type=int, default=2000)
     ap.add_argument("--install", action="store_true")
+    ap.add_argument("--reuse", action="store_true",
+                    help="take the figures from an earlier run's RUN_DIR/selection.csv instead of evaluating")
     a = ap.parse_args()
     snaps = os.path.join(a.run, "snapshots")
     dirs = sorted(os.path.join(snaps, d) for d in os.listdir(snaps)) if os.path.isdir(snaps) else []
@@ -108,6 +110,10 @@ def main():
     if not dirs:
         sys.exit(f"{a.run}: no snapshots/ and no model/")
     rows = []
+    if a.reuse:
+        with open(os.path.join(a.run, "selection.csv")) as f:
+            rows = [{k: (v if k == "model" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+        dirs = []
     with tempfile.TemporaryDirectory() as tmp:
         for d in dirs:
             met, tie, row = score(a.name, d, a.episodes, a.seed, tmp)
