@@ -123,9 +123,10 @@ pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) 
             let v = policy.value(&obs, rows)?;
             match (&snapshot.task, policy.shaping) {
                 // a critic trained with potential-based shaping estimates Q - phi: add phi back
+                // (in parallel: a cell far outside the shape makes its nearest-cell search a long one)
                 (crate::task::Task::Assembly(a), Some(w)) => map
                     .centers()
-                    .iter()
+                    .par_iter()
                     .zip(v)
                     .map(|(c, q)| q as f64 - w * a.distance_outside(*c))
                     .collect(),

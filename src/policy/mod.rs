@@ -11,6 +11,7 @@ pub mod model;
 use crate::error::{Error, Result};
 use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::Path;
@@ -149,37 +150,84 @@ impl Mlp {
     }
 
     /// Forward pass on rows of plain floats (`rows * input` values); `rows * output` values back.
+    ///
+    /// The same function as [`Self::forward`] up to float rounding (within 1e-5 on the shipped models,
+    /// `tests/forward_rows.rs`), computed without building a candle graph: the rows go through in blocks of
+    /// [`FORWARD_BLOCK`], each block through every layer while it sits in cache, one single-threaded f32 GEMM
+    /// (the `gemm` crate, which candle's CPU matmul uses too) per layer with the bias and the activation
+    /// applied in one pass over its output. The first layer skips the trailing input columns that are zero
+    /// in every row of the block (padding slots: most of an assembly probe's observation), which leaves the
+    /// result as it is (the blocked GEMM kernels accumulate along the inner dimension in order, one fused
+    /// multiply-add per term, so a zero term changes no bit). Blocks run in parallel on rayon's pool (a
+    /// batch of one block, as in training's rollouts, on the calling thread); every block is computed by the
+    /// same code whichever thread runs it, so the output is the same bit for bit for the same parameters and
+    /// rows, at any thread count.
     pub fn forward_rows(&self, x: &[f32], rows: usize) -> Result<Vec<f32>> {
-        if x.len() != rows * self.spec.input {
+        self.forward_rows_concat(&[(x, self.spec.input)], rows)
+    }
+
+    /// [`Self::forward_rows`] on rows given in parts: part `(values, width)` holds `rows` rows of `width`
+    /// values, and an input row is the concatenation of the parts' rows (widths summing to the input), e.g.
+    /// the critic's `[observation, action]` without copying them into one buffer. The first layer takes each
+    /// part through its own GEMM into the same accumulator, so the result equals that of the concatenated
+    /// rows up to float rounding (not always bit for bit).
+    pub fn forward_rows_concat(&self, parts: &[(&[f32], usize)], rows: usize) -> Result<Vec<f32>> {
+        let (input, output) = (self.spec.input, self.spec.output);
+        let total: usize = parts.iter().map(|p| p.1).sum();
+        if total != input {
             return Err(Error::Invalid(format!(
-                "{} values for {rows} rows of {} inputs",
-                x.len(),
-                self.spec.input
+                "input parts of {total} values in all for a network of {input} inputs"
+            )));
+        }
+        if let Some((v, w)) = parts.iter().find(|(v, w)| v.len() != rows * w) {
+            return Err(Error::Invalid(format!(
+                "{} values for {rows} rows of {w} inputs",
+                v.len()
             )));
         }
         if rows == 0 {
             return Ok(Vec::new());
         }
-        // large batches go through in blocks: candle's threaded matmul is several times slower per row on
-        // tens of thousands of rows than on blocks of about a thousand (measured on the ARM grids)
-        const BLOCK: usize = 1024;
-        if rows > BLOCK {
-            let mut out = Vec::with_capacity(rows * self.spec.output);
-            for (k, chunk) in x.chunks(BLOCK * self.spec.input).enumerate() {
-                let n = chunk.len() / self.spec.input;
-                out.extend(
-                    self.forward_rows(chunk, n)
-                        .map_err(|e| Error::Invalid(format!("block {k}: {e}")))?,
-                );
-            }
-            return Ok(out);
+        // the parameters as f32 slices, read in place (no copy) while their storage is read-locked
+        let tensors = self
+            .layers
+            .iter()
+            .map(|(w, b)| Ok((plain_f32(w.as_tensor())?, plain_f32(b.as_tensor())?)))
+            .collect::<candle_core::Result<Vec<_>>>()
+            .map_err(ce)?;
+        let guards: Vec<_> = tensors
+            .iter()
+            .map(|(w, b)| (w.storage_and_layout(), b.storage_and_layout()))
+            .collect();
+        let sizes = self.spec.sizes();
+        let layers = guards
+            .iter()
+            .zip(sizes.windows(2))
+            .map(|(((ws, wl), (bs, bl)), io)| {
+                Ok(Linear {
+                    weight: cpu_slice(ws, wl, io[0] * io[1])?,
+                    bias: cpu_slice(bs, bl, io[1])?,
+                    input: io[0],
+                    output: io[1],
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let net = Net {
+            layers: &layers,
+            hidden: self.spec.hidden_activation,
+            last: self.spec.output_activation,
+        };
+        let mut out = vec![0.0f32; rows * output];
+        if rows <= FORWARD_BLOCK {
+            net.block(parts, 0, rows, &mut out, &mut Buffers::default());
+        } else {
+            out.par_chunks_mut(FORWARD_BLOCK * output)
+                .enumerate()
+                .for_each_init(Buffers::default, |bufs, (k, dst)| {
+                    net.block(parts, k * FORWARD_BLOCK, dst.len() / output, dst, bufs)
+                });
         }
-        let t = Tensor::from_slice(x, (rows, self.spec.input), &Device::Cpu).map_err(ce)?;
-        self.forward(&t)?
-            .flatten_all()
-            .map_err(ce)?
-            .to_vec1::<f32>()
-            .map_err(ce)
+        Ok(out)
     }
 
     /// All parameters in a fixed order (weight, bias of layer 0, then layer 1, …).
@@ -355,6 +403,189 @@ impl Mlp {
             hidden_activation,
             output_activation,
         })
+    }
+}
+
+/// Rows per block of [`Mlp::forward_rows`]: a block's activations (256 rows of 180 floats: 180 KiB) stay in
+/// a core's L2 cache through all layers, and a 200 x 200 grid gives 157 blocks to share among the threads.
+pub const FORWARD_BLOCK: usize = 256;
+
+/// One Linear layer's parameters as plain slices: `weight` is `[output, input]` row-major (PyTorch's).
+#[derive(Clone, Copy)]
+struct Linear<'a> {
+    weight: &'a [f32],
+    bias: &'a [f32],
+    input: usize,
+    output: usize,
+}
+
+/// A network's layers and activations, borrowed for one forward pass.
+struct Net<'a> {
+    layers: &'a [Linear<'a>],
+    hidden: Activation,
+    last: Activation,
+}
+
+/// The two activation buffers of one block (reused from block to block on a thread).
+#[derive(Default)]
+struct Buffers {
+    cur: Vec<f32>,
+    next: Vec<f32>,
+}
+
+/// `t` itself when it is a contiguous f32 tensor on the CPU (the parameters always are), else such a copy.
+fn plain_f32(t: &Tensor) -> candle_core::Result<Tensor> {
+    if t.dtype() == DType::F32 && t.device().is_cpu() && t.is_contiguous() {
+        Ok(t.clone())
+    } else {
+        t.to_device(&Device::Cpu)?
+            .to_dtype(DType::F32)?
+            .contiguous()
+    }
+}
+
+/// The `len` values of a contiguous f32 CPU tensor's storage.
+fn cpu_slice<'a>(
+    s: &'a candle_core::Storage,
+    l: &candle_core::Layout,
+    len: usize,
+) -> Result<&'a [f32]> {
+    if let candle_core::Storage::Cpu(candle_core::CpuStorage::F32(v)) = s {
+        if l.is_contiguous() {
+            if let Some(v) = v.get(l.start_offset()..l.start_offset() + len) {
+                return Ok(v);
+            }
+        }
+    }
+    Err(Error::Invalid(
+        "an MLP parameter is not a contiguous f32 tensor on the CPU".into(),
+    ))
+}
+
+/// How many leading columns of `rows` rows of `width` values hold every non-zero value (the rest are zero
+/// in every row).
+fn used_columns(x: &[f32], width: usize) -> usize {
+    let mut k = 0;
+    for row in x.chunks_exact(width) {
+        if let Some(j) = row[k..].iter().rposition(|&v| v != 0.0) {
+            k += j + 1;
+            if k == width {
+                break;
+            }
+        }
+    }
+    k
+}
+
+impl Net<'_> {
+    /// Rows `start..start + rows` of the input `parts` through every layer into `out` (`rows * output`
+    /// values), on the calling thread.
+    fn block(
+        &self,
+        parts: &[(&[f32], usize)],
+        start: usize,
+        rows: usize,
+        out: &mut [f32],
+        bufs: &mut Buffers,
+    ) {
+        let Buffers { cur, next } = bufs;
+        let n = self.layers.len();
+        for (k, l) in self.layers.iter().enumerate() {
+            let (act, dst): (Activation, &mut [f32]) = if k + 1 == n {
+                (self.last, &mut *out)
+            } else {
+                next.resize(rows * l.output, 0.0);
+                (self.hidden, &mut next[..rows * l.output])
+            };
+            if k == 0 {
+                // each part into the same accumulator, its all-zero trailing columns skipped
+                let mut col = 0;
+                for (p, &(x, width)) in parts.iter().enumerate() {
+                    let x = &x[start * width..(start + rows) * width];
+                    gemm_part(x, rows, width, used_columns(x, width), l, col, p > 0, dst);
+                    col += width;
+                }
+            } else {
+                let x = &cur[..rows * l.input];
+                gemm_part(x, rows, l.input, l.input, l, 0, false, dst);
+            }
+            bias_activation(dst, l.bias, act);
+            if k + 1 < n {
+                std::mem::swap(cur, next);
+            }
+        }
+    }
+}
+
+/// `v = act(v + bias[j])` for every value `v` in column `j` of the rows of `dst`, with the same float
+/// operations as [`Mlp::forward`] (the bias added, then the activation; LeakyReLU as
+/// `max(x, 0) + 0.01 min(x, 0)`), one loop per activation so that it vectorises.
+fn bias_activation(dst: &mut [f32], bias: &[f32], act: Activation) {
+    fn pass(dst: &mut [f32], bias: &[f32], f: impl Fn(f32) -> f32) {
+        for row in dst.chunks_exact_mut(bias.len()) {
+            for (v, &b) in row.iter_mut().zip(bias) {
+                *v = f(*v + b);
+            }
+        }
+    }
+    match act {
+        Activation::Relu => pass(dst, bias, |x| x.max(0.0)),
+        Activation::LeakyRelu => pass(dst, bias, |x| x.max(0.0) + x.min(0.0) * 0.01),
+        Activation::Tanh => pass(dst, bias, f32::tanh),
+        Activation::None => pass(dst, bias, |x| x),
+    }
+}
+
+/// `dst (+)= x[:, ..used] W[:, col..col + used]^T` for `rows` rows of `width` values of `x` (the `used`
+/// leading columns of each row, the rest zero): one single-threaded GEMM, adding to `dst` when `add`, else
+/// overwriting it.
+#[allow(clippy::too_many_arguments)]
+fn gemm_part(
+    x: &[f32],
+    rows: usize,
+    width: usize,
+    used: usize,
+    l: &Linear,
+    col: usize,
+    add: bool,
+    dst: &mut [f32],
+) {
+    let (i, o) = (l.input, l.output);
+    assert!(
+        x.len() == rows * width
+            && used <= width
+            && col + width <= i
+            && dst.len() == rows * o
+            && l.weight.len() == o * i
+            && l.bias.len() == o,
+        "linear layer: buffer sizes do not match"
+    );
+    // SAFETY: the assertion above bounds every access: dst is rows x o (row stride o); the left-hand side
+    // is rows x used read from x (row stride width >= used); the right-hand side is used x o, its element
+    // (r, c) the weight W[c][col + r] at offset col + c * i + r of the o x i weight, below o * i since
+    // col + used <= i.
+    unsafe {
+        gemm::gemm(
+            rows,
+            o,
+            used,
+            dst.as_mut_ptr(),
+            1,
+            o as isize,
+            add,
+            x.as_ptr(),
+            1,
+            width as isize,
+            l.weight.as_ptr().add(col),
+            i as isize,
+            1,
+            if add { 1.0 } else { 0.0 },
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
     }
 }
 

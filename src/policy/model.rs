@@ -187,24 +187,27 @@ impl TeamPolicy {
             }
         }
     }
+    /// `obs` with the masked slots zeroed (a copy only when the policy has a mask).
+    fn masked<'a>(&self, obs: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
+        if self.mask_idx.is_empty() {
+            std::borrow::Cow::Borrowed(obs)
+        } else {
+            let mut o = obs.to_vec();
+            self.apply_mask(&mut o);
+            std::borrow::Cow::Owned(o)
+        }
+    }
     /// Actions for `rows` observations (masked first).
     pub fn act(&self, obs: &[f32], rows: usize) -> Result<Vec<f32>> {
-        let mut o = obs.to_vec();
-        self.apply_mask(&mut o);
-        self.actor.forward_rows(&o, rows)
+        self.actor.forward_rows(&self.masked(obs), rows)
     }
-    /// `Q(o, pi(o))` for `rows` observations (masked first).
+    /// `Q(o, pi(o))` for `rows` observations (masked first); the critic reads the observations and the
+    /// actions in place ([`super::Mlp::forward_rows_concat`]).
     pub fn value(&self, obs: &[f32], rows: usize) -> Result<Vec<f32>> {
-        let mut o = obs.to_vec();
-        self.apply_mask(&mut o);
+        let o = self.masked(obs);
         let a = self.actor.forward_rows(&o, rows)?;
         let (d, k) = (self.actor.spec.input, self.actor.spec.output);
-        let mut oa = Vec::with_capacity(rows * (d + k));
-        for r in 0..rows {
-            oa.extend_from_slice(&o[r * d..(r + 1) * d]);
-            oa.extend_from_slice(&a[r * k..(r + 1) * k]);
-        }
-        self.critic.forward_rows(&oa, rows)
+        self.critic.forward_rows_concat(&[(&o, d), (&a, k)], rows)
     }
 }
 
