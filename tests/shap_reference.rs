@@ -81,11 +81,12 @@ fn kernel(nsamples: usize, seed: u64) -> Method {
     })
 }
 
+/// The plain antithetic estimator (independent orderings), whose standard errors are exact in
+/// expectation.
 fn permutation(pairs: f64, seed: u64) -> Method {
     Method::Permutation(PermutationConfig {
-        pairs,
-        block_rows: 1,
         seed,
+        ..PermutationConfig::plain(pairs)
     })
 }
 
@@ -483,7 +484,8 @@ fn bad_requests_are_clear_errors() {
     let owen = e().with_players(Players::Owen(groups())).unwrap();
     assert!(err(owen.kernel(&r.x, &KernelConfig::default())).contains("Owen"));
     assert!(err(e().explain(&r.x, &permutation(1.0, 0))).contains("no block with 2 pairs"));
-    assert!(err(e().explain(&r.x, &permutation(0.5, 0))).contains("at least 1"));
+    assert!(err(e().explain(&r.x, &permutation(0.04, 0))).contains("at least 3"));
+    assert!(err(e().explain(&r.x, &permutation(0.0, 0))).contains("positive number"));
     assert!("shapley".parse::<Method>().is_err());
     let wide = Background::new(vec![0.0; 2 * 21], 21).unwrap();
     let wide_model = |_: &[f32], rows: usize| Ok::<_, swarmlens::Error>(vec![0.0f32; rows]);
@@ -491,4 +493,181 @@ fn bad_requests_are_clear_errors() {
     assert!(err(w.exact(&[0.0; 21])).contains("at most 20"));
     let nan_model = |_: &[f32], rows: usize| Ok::<_, swarmlens::Error>(vec![f32::NAN; rows]);
     assert!(Explainer::new(&nan_model, &bg).is_err());
+}
+
+/// The shares of values within 1 and 2 standard errors of the exact values, over 20 seeds, for `config`
+/// (its seed replaced).
+fn coverage_of(e: &Explainer<'_, Mlp>, r: &Reference, config: &PermutationConfig) -> (f64, f64) {
+    let (mut within1, mut within2, mut n) = (0, 0, 0);
+    for seed in 0..20 {
+        let c = PermutationConfig {
+            seed,
+            ..config.clone()
+        };
+        let a = e.permutation(&r.x, &c).unwrap();
+        assert!(a.additivity_error() < 1e-9, "{c:?}");
+        for ((v, s), x) in a
+            .values
+            .iter()
+            .zip(a.std_err.as_ref().unwrap())
+            .zip(&r.exact)
+        {
+            n += 1;
+            within1 += ((v - x).abs() <= *s) as usize;
+            within2 += ((v - x).abs() <= 2.0 * s) as usize;
+        }
+    }
+    (within1 as f64 / n as f64, within2 as f64 / n as f64)
+}
+
+#[test]
+fn stratified_orderings_and_the_sampled_design_have_calibrated_or_conservative_standard_errors() {
+    let r = reference();
+    let mlp = model();
+    let bg = Background::new(r.background.clone(), M).unwrap();
+    let e = Explainer::new(&mlp, &bg).unwrap();
+    // stratified orderings (the default's): the independent-sample standard error is about right. (At the
+    // default 1.1 pairs per row the standard errors of 50 background rows have only 5 degrees of freedom;
+    // `tests/shap_stored_reference.rs` checks the default at 100 rows.)
+    for pairs in [3.0, 1.5] {
+        let (f1, f2) = coverage_of(&e, &r, &PermutationConfig::pairs(pairs));
+        println!("stratified orderings, {pairs} pairs: {f1:.3} within 1 SE, {f2:.3} within 2 SE");
+        assert!(
+            (0.55..=0.85).contains(&f1) && (0.85..=1.0).contains(&f2),
+            "{f1} {f2}"
+        );
+    }
+    // the sampled design (30 of the 50 background rows): conservative on average (it treats the rows as
+    // drawn with replacement), though a standard error from 30 samples is itself noisy
+    let sampled = PermutationConfig::pairs(0.6);
+    let (f1, f2) = coverage_of(&e, &r, &sampled);
+    println!("sampled 0.6: {f1:.3} within 1 SE, {f2:.3} within 2 SE");
+    assert!(f2 >= 0.9, "{f1} {f2}");
+    let (mut mse, mut mse_claimed) = (0.0, 0.0);
+    for seed in 0..20 {
+        let a = e
+            .permutation(
+                &r.x,
+                &PermutationConfig {
+                    seed,
+                    ..sampled.clone()
+                },
+            )
+            .unwrap();
+        mse += rmse(&a.values, &r.exact).powi(2);
+        mse_claimed += a.rms_std_err().unwrap().powi(2);
+    }
+    let ratio = (mse_claimed / mse).sqrt();
+    println!("sampled 0.6: RMS standard error / RMS error = {ratio:.3}");
+    assert!((1.0..2.0).contains(&ratio), "{ratio}");
+}
+
+#[test]
+fn the_sampled_design_is_unbiased_and_exactly_additive() {
+    let r = reference();
+    let mlp = model();
+    let bg = Background::new(r.background.clone(), M).unwrap();
+    let e = Explainer::new(&mlp, &bg).unwrap();
+    let seeds = 40;
+    let mut mean = vec![0.0; r.exact.len()];
+    let mut se2 = vec![0.0; r.exact.len()];
+    for seed in 0..seeds {
+        let a = e
+            .permutation(
+                &r.x,
+                &PermutationConfig {
+                    seed,
+                    ..PermutationConfig::pairs(0.2)
+                },
+            )
+            .unwrap();
+        // 10 of the 50 rows per explained row, yet the values add up to f(x) - E f
+        assert!(a.additivity_error() < 1e-9);
+        assert_eq!(a.evaluations, (r.rows * (1 + 10 * 2 * (M - 1))) as u64);
+        for (i, (v, s)) in a.values.iter().zip(a.std_err.unwrap()).enumerate() {
+            mean[i] += v / seeds as f64;
+            se2[i] += s * s / (seeds * seeds) as f64;
+        }
+    }
+    // the mean over seeds is within 4 of its standard errors of the exact values, for all 160 values
+    let worst = mean
+        .iter()
+        .zip(&se2)
+        .zip(&r.exact)
+        .map(|((m, s2), x)| (m - x).abs() / s2.sqrt().max(1e-12))
+        .fold(0.0, f64::max);
+    assert!(worst < 4.0, "{worst}");
+}
+
+#[test]
+fn the_first_layer_split_gives_the_values_of_the_plain_function() {
+    let r = reference();
+    let mlp = model();
+    let plain = |x: &[f32], rows: usize| mlp.forward_rows(x, rows);
+    let bg = Background::new(r.background.clone(), M).unwrap();
+    for players in [
+        Players::Features,
+        Players::Groups(groups()),
+        Players::Owen(groups()),
+    ] {
+        let split = Explainer::new(&mlp, &bg)
+            .unwrap()
+            .with_players(players.clone())
+            .unwrap();
+        let function = Explainer::new(&plain, &bg)
+            .unwrap()
+            .with_players(players.clone())
+            .unwrap();
+        for config in [
+            PermutationConfig::default(),
+            PermutationConfig::pairs(0.5),
+            PermutationConfig::plain(2.0),
+        ] {
+            let a = split.permutation(&r.x, &config).unwrap();
+            let b = function.permutation(&r.x, &config).unwrap();
+            assert_eq!(a.evaluations, b.evaluations);
+            let d = max_diff(&a.values, &b.values);
+            assert!(d < 1e-5, "{players:?} {config:?}: {d}");
+            assert!(max_diff(a.std_err.as_ref().unwrap(), b.std_err.as_ref().unwrap()) < 1e-5);
+        }
+    }
+}
+
+#[test]
+fn null_players_cost_no_evaluation_and_get_zero() {
+    let r = reference();
+    let mlp = model();
+    // feature 3 is the same in every background row and every explained row: a null player everywhere
+    let mut background = r.background.clone();
+    background
+        .iter_mut()
+        .skip(3)
+        .step_by(M)
+        .for_each(|v| *v = 0.25);
+    let mut x = r.x.clone();
+    x.iter_mut().skip(3).step_by(M).for_each(|v| *v = 0.25);
+    let bg = Background::new(background, M).unwrap();
+    let e = Explainer::new(&mlp, &bg).unwrap();
+    let config = PermutationConfig::plain(2.0);
+    let a = e.permutation(&x, &config).unwrap();
+    // 100 pairs per row, each walked both ways over the 9 other players: 8 evaluations each way
+    assert_eq!(a.evaluations, (r.rows * (1 + 100 * 2 * (M - 2))) as u64);
+    for row in 0..r.rows {
+        for o in 0..K {
+            assert_eq!(a.value(row, 3, o), 0.0);
+            assert_eq!(a.standard_error(row, 3, o), Some(0.0));
+        }
+    }
+    assert!(a.additivity_error() < 1e-9);
+    // against exact enumeration (which evaluates every coalition)
+    let exact = e.exact(&x).unwrap();
+    let z = a
+        .values
+        .iter()
+        .zip(&exact.values)
+        .zip(a.std_err.as_ref().unwrap())
+        .filter(|(_, s)| **s > 0.0)
+        .map(|((v, x), s)| (v - x).abs() / s)
+        .fold(0.0, f64::max);
+    assert!(z < 5.0, "{z}");
 }

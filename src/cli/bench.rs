@@ -33,6 +33,19 @@ pub struct BenchArgs {
     /// Environments per thread in the batched measurement.
     #[arg(long, default_value_t = 4)]
     pub envs_per_thread: usize,
+    /// SHAP: the stored reference to measure against (default: `tests/data/shap_reference`).
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// SHAP: instead of measuring, record new rows with the shipped pursuit model and write a new
+    /// reference into this directory (once per model; minutes).
+    #[arg(long)]
+    pub write_reference: Option<PathBuf>,
+    /// SHAP with `--write-reference`: antithetic permutation pairs per background row and explained row.
+    #[arg(long, default_value_t = 500)]
+    pub reference_pairs: usize,
+    /// SHAP with `--write-reference`: explained rows.
+    #[arg(long, default_value_t = 32)]
+    pub reference_rows: usize,
 }
 
 /// The shipped world files (`worlds/*.toml`), from the current directory or the source tree.
@@ -71,7 +84,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         return bench_arm(what);
     }
     if what == "shap" {
-        return bench_shap(a.steps.clamp(1, 25_000) as usize);
+        return bench_shap(a);
     }
     if what == "controllers" {
         let root = if Path::new("worlds").is_dir() {
@@ -321,50 +334,90 @@ fn bench_arm(what: &str) -> Result<()> {
         arm(&env, &snap, &policy, &spec)?;
     }
     let ms = start.elapsed().as_secs_f64() * 1000.0 / reps as f64;
+    // the two parts on their own: the probes' observations and the batched forward pass
+    let ghost = crate::explain::probe::GhostWorld::new(&env, &snap, t)?;
+    let hw = env.sim().arena().half_width();
+    let grid = crate::explain::arm::Map {
+        values: Vec::new(),
+        nx: 200,
+        ny: 200,
+        extent: [-hw, hw, -hw, hw],
+    };
+    let start = Instant::now();
+    let mut obs = Vec::new();
+    for _ in 0..reps {
+        obs = crate::explain::arm::probe_observations(&env, &ghost, &grid, &spec);
+    }
+    let obs_ms = start.elapsed().as_secs_f64() * 1000.0 / reps as f64;
+    let start = Instant::now();
+    for _ in 0..reps {
+        match output {
+            ArmOutput::Channel(_) => policy.act(&obs, 200 * 200)?,
+            ArmOutput::Critic => policy.value(&obs, 200 * 200)?,
+        };
+    }
+    let forward_ms = start.elapsed().as_secs_f64() * 1000.0 / reps as f64;
     println!(
         "{}",
-        serde_json::json!({"what": what, "world": world, "world_hash": w.hash, "model": model, "grid": [200, 200], "threads": rayon::current_num_threads(), "ms_per_map": ms})
+        serde_json::json!({"what": what, "world": world, "world_hash": w.hash, "model": model, "grid": [200, 200], "threads": rayon::current_num_threads(), "ms_per_map": ms, "observations_ms": obs_ms, "forward_ms": forward_ms})
     );
     Ok(())
 }
 
-/// SHAP on the shipped pursuit prey actor: prey observations recorded over 300 steps of
-/// `worlds/pursuit_open.toml`, 100 background rows, `rows` explained rows (`--steps`); every estimator's
-/// seconds per row and its error against a high-precision antithetic-permutation reference (64 pairs per
-/// background row), one JSON line each.
-fn bench_shap(rows: usize) -> Result<()> {
-    use crate::explain::shap::{bench, default_cases, reference, Background, Explainer};
+/// SHAP on the shipped pursuit prey actor against the stored reference (`--reference DIR`, default
+/// `tests/data/shap_reference`: 100 background rows and 32 explained rows recorded under the model, their
+/// values from 500 antithetic pairs per background row): every estimator's seconds per row and its error,
+/// one JSON line each. The reference is checked against the model first (SHA-256 of the actor file and
+/// the outputs on the stored rows); a stale one is an error that gives the command to remake it.
+/// `--write-reference DIR` remakes it instead.
+fn bench_shap(a: &BenchArgs) -> Result<()> {
+    use crate::explain::shap::{
+        bench, default_cases, make_reference, reference_model, Explainer, ReferenceSpec,
+        StoredReference,
+    };
     let root = if Path::new("models").is_dir() {
         PathBuf::new()
     } else {
         PathBuf::from(env!("CARGO_MANIFEST_DIR"))
     };
-    let w = World::load(root.join("worlds/pursuit_open.toml"))?;
-    let m = crate::policy::model::Model::load(root.join("models/pursuit_open"))?;
-    let mut env = Env::new(&w, 1)?;
-    let spec = crate::control::ControllerSpec::parse("policy")?;
-    let mut ctls = crate::control::build(&spec, &env, 1, Some(&m), None)?;
-    let prey = w
-        .team_index("prey")
-        .ok_or_else(|| Error::Invalid("no prey team".into()))?;
-    let policy = m.for_team(&env, prey)?;
-    let (mut rec, mut obs, mut acts) = (Vec::new(), Vec::new(), vec![Vec::new(); w.teams.len()]);
-    for _ in 0..300 {
-        env.observe(prey, &mut obs);
-        rec.extend_from_slice(&obs);
-        crate::control::act_all(&mut ctls, &mut env, &mut acts)?;
-        let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
-        env.step(&refs)?;
-    }
-    let d = env.obs_len();
-    let bg = Background::sample(&rec, d, 100, 1)?;
-    let x = Background::sample(&rec, d, rows, 2)?;
-    let ex = Explainer::new(&policy.actor, &bg)?;
-    let reference = reference(&ex, x.data(), 64)?;
-    for r in bench(&ex, x.data(), &reference, &default_cases(d))? {
+    if let Some(dir) = &a.write_reference {
+        let spec = ReferenceSpec {
+            pairs: a.reference_pairs,
+            rows: a.reference_rows,
+            ..ReferenceSpec::default()
+        };
+        let command = format!(
+            "swarmlens bench --what shap --write-reference {} --reference-pairs {} --reference-rows {}",
+            dir.display(),
+            spec.pairs,
+            spec.rows
+        );
+        let stored = make_reference(&root, &spec, command)?;
+        stored.save(dir)?;
         println!(
             "{}",
-            serde_json::json!({"what": "shap", "model": "models/pursuit_open", "team": "prey", "result": r})
+            serde_json::json!({"what": "shap-reference", "dir": dir.display().to_string(), "meta": stored.meta, "rows": stored.attribution.rows, "rms_value": stored.attribution.rms(), "rms_std_err": stored.attribution.rms_std_err()})
+        );
+        return Ok(());
+    }
+    let dir = a
+        .reference
+        .clone()
+        .unwrap_or_else(|| root.join("tests/data/shap_reference"));
+    let stored = StoredReference::load(&dir)?;
+    let policy = reference_model(&root, &dir, &stored)?;
+    let names = policy
+        .obs_layout
+        .slots
+        .iter()
+        .map(|s| s.name.clone())
+        .collect();
+    let ex = Explainer::new(&policy.actor, &stored.background)?.with_feature_names(names)?;
+    let d = stored.background.inputs();
+    for r in bench(&ex, &stored.rows, &stored.attribution, &default_cases(d))? {
+        println!(
+            "{}",
+            serde_json::json!({"what": "shap", "model": stored.meta.model, "actor_sha256": stored.meta.actor_sha256, "team": stored.meta.team, "reference": dir.display().to_string(), "reference_pairs_per_background_row": stored.meta.pairs_per_background_row, "result": r})
         );
     }
     Ok(())

@@ -49,6 +49,18 @@ pub type Curves = Vec<Vec<Vec<f64>>>;
 
 /// Run the episodes; returns the metric names and the curves.
 pub fn run_episodes(a: &EvalArgs) -> Result<(Vec<String>, Curves, Env)> {
+    run_episodes_with(a, |_, ctls| Ok(ctls))
+}
+
+/// [`run_episodes`] with every episode's controllers passed through `adjust` (e.g. to fix an action
+/// channel of a team, [`crate::explain::ablation::FixedChannels`]).
+pub fn run_episodes_with(
+    a: &EvalArgs,
+    adjust: impl Fn(
+        &Env,
+        Vec<Box<dyn crate::control::Controller>>,
+    ) -> Result<Vec<Box<dyn crate::control::Controller>>>,
+) -> Result<(Vec<String>, Curves, Env)> {
     let mut world = World::load(&a.world)?;
     if let Some(t) = &a.without_team {
         if world.team_index(t).is_none() {
@@ -87,8 +99,10 @@ pub fn run_episodes(a: &EvalArgs) -> Result<(Vec<String>, Curves, Env)> {
     let mut curves = Vec::new();
     for k in 0..a.episodes {
         env.reset(a.seed + k)?;
-        let mut ctls =
-            crate::control::build(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?;
+        let mut ctls = adjust(
+            &env,
+            crate::control::build(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?,
+        )?;
         let mut acts = vec![Vec::new(); env.team_names().len()];
         let mut ep = vec![env.metrics()];
         for _ in 0..steps {

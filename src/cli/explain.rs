@@ -39,6 +39,9 @@ pub enum What {
     Confined,
     /// SHAP attributions of a team's actor (Fig. 3a-b), or of any PyTorch MLP with `--mlp`.
     Shap,
+    /// Causal ablations (Fig. 3c-d): retrain with features masked, test every model on the same seeds
+    /// (`--config FILE`, see [`crate::explain::ablation`]).
+    Ablation,
 }
 
 /// Predator behaviour in the Voronoi analysis.
@@ -143,6 +146,13 @@ pub struct ExplainArgs {
     /// SHAP with a model: rows explained, sampled from the recording (0: all).
     #[arg(long, default_value_t = 1000)]
     pub explain_rows: usize,
+    /// SHAP, permutation method: antithetic pairs per background row (default: the explainer's default;
+    /// below 1: the sampled design, see `explain::shap::PermutationConfig`).
+    #[arg(long)]
+    pub pairs: Option<f64>,
+    /// Ablation: the study's config (TOML).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 impl ExplainArgs {
@@ -297,6 +307,7 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
         What::Fig5f => fig5f(a)?,
         What::Confined => confined(a)?,
         What::Shap => shap_figure(a)?,
+        What::Ablation => ablation(a)?,
     };
     crate::io::write_json(a.out.join("summary.json"), &summary)?;
     println!("{summary}");
@@ -776,48 +787,13 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
     )
 }
 
-fn read_rows_csv(path: &PathBuf) -> Result<(Vec<f32>, usize)> {
-    let text = crate::io::read_text(path)?;
-    let (mut data, mut width) = (Vec::new(), None);
-    for (ln, line) in text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-    {
-        let row: Vec<f32> = line
-            .split(',')
-            .map(|v| v.trim().parse::<f32>().ok().filter(|x| x.is_finite()))
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| {
-                Error::input(
-                    path,
-                    format!("line {}", ln + 1),
-                    "value",
-                    "not a finite number",
-                )
-            })?;
-        if *width.get_or_insert(row.len()) != row.len() {
-            return Err(Error::input(
-                path,
-                format!("line {}", ln + 1),
-                "columns",
-                format!(
-                    "{} values, earlier rows have {}",
-                    row.len(),
-                    width.unwrap_or(0)
-                ),
-            ));
-        }
-        data.extend(row);
-    }
-    let w = width.ok_or_else(|| Error::input(path, "csv", "rows", "no rows"))?;
-    Ok((data, w))
-}
-
 fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     use crate::explain::shap::{Background, Explainer, Method};
     use crate::policy::{Activation, Mlp};
-    let method: Method = a.method.parse::<Method>()?.with_seed(a.seed);
+    let mut method: Method = a.method.parse::<Method>()?.with_seed(a.seed);
+    if let (Some(pairs), Method::Permutation(c)) = (a.pairs, &mut method) {
+        c.pairs = pairs;
+    }
     let (mlp, names, bg, rows, channels): (Mlp, Vec<String>, Background, Vec<f32>, Vec<String>) =
         if let Some(file) = &a.mlp {
             let spec = Mlp::spec_from_file(
@@ -837,8 +813,8 @@ fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
             let rpath = a.rows.as_ref().ok_or_else(|| {
                 Error::input("--rows", "command line", "rows", "--mlp needs --rows X.csv")
             })?;
-            let (b, bw) = read_rows_csv(bpath)?;
-            let (x, xw) = read_rows_csv(rpath)?;
+            let (b, bw) = crate::explain::shap::read_csv_rows(bpath)?;
+            let (x, xw) = crate::explain::shap::read_csv_rows(rpath)?;
             for (p, w) in [(bpath, bw), (rpath, xw)] {
                 if w != mlp.spec.input {
                     return Err(Error::input(
@@ -915,4 +891,28 @@ fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     Ok(
         serde_json::json!({"what": "shap", "method": method.name(), "rows": n_rows, "background_rows": bg.data().len() / mlp.spec.input.max(1), "seconds": secs, "seconds_per_row": secs / n_rows.max(1) as f64, "additivity_error": att.additivity_error(), "top10": tops}),
     )
+}
+
+fn ablation(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let config = a.config.as_ref().ok_or_else(|| {
+        Error::input(
+            "--config",
+            "command line",
+            "config",
+            "the ablation needs --config FILE",
+        )
+    })?;
+    let exe = std::env::current_exe().map_err(|e| Error::io("current executable", e))?;
+    let summary = crate::explain::ablation::run(config, &a.out, &exe)?;
+    // the console gets the table of the final values, the files the rest
+    Ok(serde_json::json!({
+        "what": "ablation",
+        "out": a.out.display().to_string(),
+        "runs": summary["runs"],
+        "conditions": summary["conditions"].as_array().map(|v| v.iter().map(|c| serde_json::json!({
+            "name": c["name"],
+            "over_seeds_final": c["over_seeds"]["final"],
+            "episodes_final": c["episodes"]["final"],
+        })).collect::<Vec<_>>()),
+    }))
 }

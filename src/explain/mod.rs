@@ -3,6 +3,7 @@
 //! function; the Agent Response Map and its spatial gradient ([`arm`]); the predators' Voronoi diagram and
 //! the prey's distance to its boundary ([`voronoi`]).
 
+pub mod ablation;
 pub mod arm;
 pub mod probe;
 pub mod report;

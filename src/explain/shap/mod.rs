@@ -25,13 +25,17 @@
 //!   with each coalition paired with its complement. No L1 feature pruning. With a budget of at least
 //!   `2^M - 2` coalitions every coalition is used and the result equals the exact Shapley values.
 //! - [`Explainer::permutation`]: Monte Carlo over random orderings of the players with antithetic sampling
-//!   (every permutation is paired with its reverse, whose marginal contributions are negatively
-//!   correlated with the forward ones), stratified over the background: each background row (or block
-//!   of rows, [`PermutationConfig::block_rows`]) is a stratum with its own share of the permutation pairs
-//!   (1.25 per row by default), so the large variance between background rows drops out of the estimate.
-//!   At equal cost its error is 2.5 to 3 times smaller than when every permutation walks the whole
-//!   background (the `shap` library's way, `tests/shap_bench.rs`). Every value comes with a standard
-//!   error from the spread within the strata.
+//!   (every ordering is paired with its reverse; the pair's average is exact for games without
+//!   interactions of three players or more), stratified over the background: each background row (or
+//!   block of rows, [`PermutationConfig::block_rows`]) is a stratum with its own share of the pairs
+//!   ([`DEFAULT_PAIRS`] per row by default), so the large variance between background rows drops out of
+//!   the estimate. At equal cost its error is 1.6 to 3 times smaller than when every ordering walks the
+//!   whole background (the `shap` library's way). Below one pair per row a sampled design draws the rows
+//!   and corrects the mean with the background's outputs as a control variate. A player whose features
+//!   are equal in the explained and the background row (zero padding) is skipped in that row's walks, and
+//!   for an [`Mlp`] the walks update the first layer's pre-activation one weight column at a time and
+//!   evaluate only the later layers. Every value comes with a standard error. `swarmlens bench --what
+//!   shap` measures every setting against a stored reference ([`StoredReference`]).
 //!
 //! Players are the features ([`Players::Features`]), the groups of a partition such as an observation
 //! layout's groups ([`Players::Groups`], the Shapley values of the game whose players are the groups), or
@@ -68,14 +72,22 @@ mod kernel;
 mod linalg;
 mod permutation;
 mod players;
+mod reference;
+mod split;
 
 pub use attribution::Attribution;
 pub use background::{Background, DEFAULT_BACKGROUND_ROWS};
-pub use bench::{bench, default_cases, reference, BenchCase, BenchResult, REFERENCE_SEED};
+pub use bench::{
+    bench, default_cases, make_reference, record_observations, reference, reference_model,
+    split_rows, BenchCase, BenchResult, ReferenceSpec, REFERENCE_SEED,
+};
 pub use exact::{MAX_EXACT_COALITIONS, MAX_EXACT_PLAYERS};
 pub use kernel::KernelConfig;
-pub use permutation::PermutationConfig;
+pub use permutation::{PermutationConfig, DEFAULT_PAIRS};
 pub use players::{Groups, Players};
+pub use reference::{
+    read_csv_rows, sha256_file, write_csv_rows, ReferenceMeta, StoredReference, REFERENCE_FORMAT,
+};
 
 use crate::bail;
 use crate::error::{Error, Result};
@@ -91,6 +103,12 @@ use rayon::prelude::*;
 pub trait Model: Sync {
     /// Evaluate `rows` input rows laid out one after the other in `x`.
     fn forward_batch(&self, x: &[f32], rows: usize) -> Result<Vec<f32>>;
+
+    /// The model as an [`Mlp`], when it is one: the permutation explainer then exploits its linear first
+    /// layer. `None` by default.
+    fn as_mlp(&self) -> Option<&Mlp> {
+        None
+    }
 }
 
 impl<F> Model for F
@@ -105,6 +123,9 @@ where
 impl Model for Mlp {
     fn forward_batch(&self, x: &[f32], rows: usize) -> Result<Vec<f32>> {
         self.forward_rows(x, rows)
+    }
+    fn as_mlp(&self) -> Option<&Mlp> {
+        Some(self)
     }
 }
 
@@ -173,6 +194,10 @@ pub struct Explainer<'a, M: Model + ?Sized> {
     /// `E_b f(b)`, `[output]`.
     expected: Vec<f64>,
     batch_rows: usize,
+    /// The MLP with its first layer split off, when the model is one.
+    split: Option<split::SplitMlp>,
+    /// The first layer's pre-activation of every background row, `[b][hidden]` (with `split`).
+    background_pre: Vec<f32>,
 }
 
 /// The result of explaining one row.
@@ -212,6 +237,17 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
                 *e += w * background_outputs[b * outputs + o];
             }
         }
+        let split = match model.as_mlp() {
+            Some(m) if m.spec.input == background.inputs() => split::SplitMlp::new(m)?,
+            _ => None,
+        };
+        let mut background_pre = Vec::new();
+        if let Some(s) = &split {
+            background_pre = vec![0.0; nb * s.hidden()];
+            for (b, out) in background_pre.chunks_mut(s.hidden()).enumerate() {
+                s.pre_activation(background.row(b), out);
+            }
+        }
         Ok(Explainer {
             model,
             background,
@@ -221,6 +257,8 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
             background_outputs,
             expected,
             batch_rows: DEFAULT_BATCH_ROWS,
+            split,
+            background_pre,
         })
     }
 
