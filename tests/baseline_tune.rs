@@ -5,7 +5,7 @@ mod common;
 use swarmlens::baseline::tune::{
     episode_catches, header, parse_list, parse_seeds, tune_all, tune_flee, FleeGrid, TuneSettings,
 };
-use swarmlens::baseline::{bench_controllers, unicycle_action, Baseline, BaselineConfig, Flee};
+use swarmlens::baseline::{bench_controllers, Baseline, BaselineConfig, Flee};
 use swarmlens::control::{Controller, Random, Zero};
 use swarmlens::task::Env;
 use swarmlens::Result;
@@ -23,42 +23,6 @@ fn small_grid() -> TuneSettings {
         seeds: vec![101, 102],
         steps: 150,
         extend: 0,
-    }
-}
-
-/// A predator that turns toward its nearest prey at full speed (a stand-in for trained predators).
-struct Chaser;
-
-impl Controller for Chaser {
-    fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
-        let sim = env.sim();
-        let arena = sim.arena();
-        let prey: Vec<usize> = (0..sim.len())
-            .filter(|&j| sim.agents()[j].team != team)
-            .collect();
-        for (k, &i) in env.members(team).iter().enumerate() {
-            let p = sim.positions()[i];
-            let mut best = ([1.0, 0.0], f64::INFINITY);
-            for &j in &prey {
-                let d = arena.delta(p, sim.positions()[j]);
-                let l = d[0].hypot(d[1]);
-                if l < best.1 {
-                    best = (d, l);
-                }
-            }
-            let a = unicycle_action(
-                &sim.agents()[i].robot,
-                sim.headings()[i],
-                sim.velocities()[i],
-                best.0,
-                1.0,
-                None,
-                sim.physics().dt,
-            );
-            out[2 * k] = a[0] as f32;
-            out[2 * k + 1] = a[1] as f32;
-        }
-        Ok(())
     }
 }
 
@@ -166,7 +130,7 @@ fn the_grid_extends_past_open_edges_only() {
 fn tuning_extends_one_grid_for_every_baseline_until_the_best_is_interior() {
     let w = world();
     let chaser =
-        |_: &Env, _: usize, _: u64| -> Result<Box<dyn Controller>> { Ok(Box::new(Chaser)) };
+        |_: &Env, _: usize, _: u64| -> Result<Box<dyn Controller>> { Ok(Box::new(common::Chaser)) };
     let base = BaselineConfig::default();
     // one radius: any best with a gain above 0 is on the grid's edge
     let mut s = TuneSettings {
@@ -246,7 +210,7 @@ fn command_line_lists_and_seeds_parse() {
 fn fleeing_lowers_catches_by_chasing_predators() {
     let w = world();
     let chaser =
-        |_: &Env, _: usize, _: u64| -> Result<Box<dyn Controller>> { Ok(Box::new(Chaser)) };
+        |_: &Env, _: usize, _: u64| -> Result<Box<dyn Controller>> { Ok(Box::new(common::Chaser)) };
     for b in Baseline::ALL {
         let mut none = BaselineConfig::default();
         none.set_flee(

@@ -2,48 +2,10 @@
 
 mod common;
 
-use swarmlens::baseline::{unicycle_action, Baseline, BaselineConfig, Flee, Walls};
+use swarmlens::baseline::{Baseline, BaselineConfig, Flee, Walls};
 use swarmlens::control::{act_all, Controller};
 use swarmlens::task::Env;
 use swarmlens::world::{Arena, World};
-use swarmlens::Result;
-
-/// A predator that turns toward its nearest prey at full speed: it drives the prey, fleeing at the tuned
-/// flee gain, toward the walls.
-struct Chaser;
-
-impl Controller for Chaser {
-    fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
-        let sim = env.sim();
-        let arena = sim.arena();
-        let prey: Vec<usize> = (0..sim.len())
-            .filter(|&j| sim.agents()[j].team != team)
-            .collect();
-        for (k, &i) in env.members(team).iter().enumerate() {
-            let p = sim.positions()[i];
-            let mut best = ([1.0, 0.0], f64::INFINITY);
-            for &j in &prey {
-                let d = arena.delta(p, sim.positions()[j]);
-                let l = d[0].hypot(d[1]);
-                if l < best.1 {
-                    best = (d, l);
-                }
-            }
-            let a = unicycle_action(
-                &sim.agents()[i].robot,
-                sim.headings()[i],
-                sim.velocities()[i],
-                best.0,
-                1.0,
-                None,
-                sim.physics().dt,
-            );
-            out[2 * k] = a[0] as f32;
-            out[2 * k + 1] = a[1] as f32;
-        }
-        Ok(())
-    }
-}
 
 /// The default parameters with strong fleeing (flee gain 8, radius 1 m: the first tuning's values, which
 /// drive the prey hardest into the walls) and the wall term `walls`, for every baseline.
@@ -63,7 +25,7 @@ fn config(walls: Walls) -> BaselineConfig {
 }
 
 /// Wall contacts per prey-step and catches per prey-step over `steps` from each seed: the prey driven by
-/// baseline `b`, the predators by [`Chaser`] when `chase`, else by the same baseline.
+/// baseline `b`, the predators by [`common::Chaser`] when `chase`, else by the same baseline.
 fn run(
     world: &World,
     cfg: &BaselineConfig,
@@ -81,7 +43,7 @@ fn run(
                 if t == prey || !chase {
                     Box::new(cfg.controller(b, t, seed))
                 } else {
-                    Box::new(Chaser)
+                    Box::new(common::Chaser)
                 }
             })
             .collect();

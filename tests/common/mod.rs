@@ -46,3 +46,45 @@ pub fn random_steps(
         f(sim, &c);
     }
 }
+
+/// A predator that turns toward its nearest prey at full speed (a stand-in for trained predators; in the
+/// walled arena it drives fleeing prey toward the walls).
+pub struct Chaser;
+
+impl swarmlens::control::Controller for Chaser {
+    fn act(
+        &mut self,
+        env: &mut swarmlens::task::Env,
+        team: usize,
+        out: &mut [f32],
+    ) -> swarmlens::Result<()> {
+        let sim = env.sim();
+        let arena = sim.arena();
+        let prey: Vec<usize> = (0..sim.len())
+            .filter(|&j| sim.agents()[j].team != team)
+            .collect();
+        for (k, &i) in env.members(team).iter().enumerate() {
+            let p = sim.positions()[i];
+            let mut best = ([1.0, 0.0], f64::INFINITY);
+            for &j in &prey {
+                let d = arena.delta(p, sim.positions()[j]);
+                let l = d[0].hypot(d[1]);
+                if l < best.1 {
+                    best = (d, l);
+                }
+            }
+            let a = swarmlens::baseline::unicycle_action(
+                &sim.agents()[i].robot,
+                sim.headings()[i],
+                sim.velocities()[i],
+                best.0,
+                1.0,
+                None,
+                sim.physics().dt,
+            );
+            out[2 * k] = a[0] as f32;
+            out[2 * k + 1] = a[1] as f32;
+        }
+        Ok(())
+    }
+}
