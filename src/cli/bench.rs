@@ -406,12 +406,7 @@ fn bench_shap(a: &BenchArgs) -> Result<()> {
         .unwrap_or_else(|| root.join("tests/data/shap_reference"));
     let stored = StoredReference::load(&dir)?;
     let policy = reference_model(&root, &dir, &stored)?;
-    let names = policy
-        .obs_layout
-        .slots
-        .iter()
-        .map(|s| s.name.clone())
-        .collect();
+    let names = policy.obs_layout.names();
     let ex = Explainer::new(&policy.actor, &stored.background)?.with_feature_names(names)?;
     let d = stored.background.inputs();
     for r in bench(&ex, &stored.rows, &stored.attribution, &default_cases(d))? {

@@ -850,12 +850,7 @@ fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
                 let sample = Background::sample(&rec, d, a.explain_rows, a.seed.wrapping_add(1))?;
                 sample.data().to_vec()
             };
-            let names = policy
-                .obs_layout
-                .slots
-                .iter()
-                .map(|s| s.name.clone())
-                .collect();
+            let names = policy.obs_layout.names();
             let channels = policy
                 .action_layout
                 .channels

@@ -67,6 +67,10 @@ impl ObsLayout {
     pub fn index(&self, name: &str) -> Option<usize> {
         self.slots.iter().position(|s| s.name == name)
     }
+    /// The slot names in order (feature labels for attributions and plots).
+    pub fn names(&self) -> Vec<String> {
+        self.slots.iter().map(|s| s.name.clone()).collect()
+    }
     /// The groups in order of first appearance, each with its slot indices.
     pub fn groups(&self) -> Vec<(String, Vec<usize>)> {
         let mut out: Vec<(String, Vec<usize>)> = Vec::new();

@@ -286,12 +286,7 @@ pub fn make_reference(
     )?;
     let d = policy.obs_layout.len();
     let (background, rows) = split_rows(&rec, d, spec.background_rows, spec.rows, spec.pick_seed)?;
-    let names = policy
-        .obs_layout
-        .slots
-        .iter()
-        .map(|s| s.name.clone())
-        .collect();
+    let names = policy.obs_layout.names();
     let ex = Explainer::new(&policy.actor, &background)?.with_feature_names(names)?;
     let start = Instant::now();
     let attribution = reference(&ex, &rows, spec.pairs)?;

@@ -367,6 +367,11 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
                 self.outputs
             );
         }
+        self.finite(y)
+    }
+
+    /// `y` (rows of `outputs` model values) back, or an error naming the first non-finite value.
+    fn finite(&self, y: Vec<f32>) -> Result<Vec<f32>> {
         if let Some(i) = y.iter().position(|v| !v.is_finite()) {
             bail!(
                 "the model gave a non-finite output (row {}, output {})",

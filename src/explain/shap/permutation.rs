@@ -467,15 +467,7 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
         if rows == 0 {
             return Ok(Vec::new());
         }
-        let y = split.forward_pre(buf, rows)?;
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            bail!(
-                "the model gave a non-finite output (row {}, output {})",
-                i / self.outputs,
-                i % self.outputs
-            );
-        }
-        Ok(y)
+        self.finite(split.forward_pre(buf, rows)?)
     }
 }
 
