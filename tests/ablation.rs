@@ -26,8 +26,9 @@ fn ok(out: &std::process::Output) {
     );
 }
 
-/// The base training config: only the prey learn, the predator acts with `predator_model`.
-fn base_config(dir: &Path, predator_model: &Path) -> std::path::PathBuf {
+/// The base training config: only the prey learn, the predator acts with `predator_model`; `extra` is
+/// added to its top-level settings.
+fn base_config(dir: &Path, predator_model: &Path, extra: &str) -> std::path::PathBuf {
     let world = common::root().join("tests/data/train/tiny_walled.toml");
     let text = format!(
         r#"world = "{}"
@@ -42,6 +43,7 @@ buffer_size = 400
 warmup = 64
 updates_per_episode = 25
 checkpoint_every = 2
+{}
 [net]
 hidden = [32, 32]
 activation = "relu"
@@ -59,7 +61,8 @@ random_end = 0.05
 decay_episodes = 4
 "#,
         world.display(),
-        predator_model.display()
+        predator_model.display(),
+        extra
     );
     let path = dir.join("base.toml");
     std::fs::write(&path, text).unwrap();
@@ -102,7 +105,7 @@ fn setup() -> (tempfile::TempDir, std::path::PathBuf) {
         "--out",
         pred.to_str().unwrap(),
     ]));
-    base_config(dir.path(), &pred.join("model"));
+    base_config(dir.path(), &pred.join("model"), "");
     let study = dir.path().join("study.toml");
     std::fs::write(&study, STUDY).unwrap();
     (dir, study)
@@ -272,6 +275,17 @@ fn bad_studies_are_one_line_errors_naming_the_file_and_the_field() {
             STUDY.replace("model = \"predator/model\"", "model = \"predator/nothing\""),
             "reference frozen_model: model",
         ),
+        // validation seeds 498..501 overlap the test seeds 500..505
+        (
+            format!("{STUDY}[select]\nseed = 498\nepisodes = 3\n"),
+            "select.seed",
+        ),
+        (
+            format!("{STUDY}[select]\nmetric = \"happiness\"\n"),
+            "select.metric",
+        ),
+        // choosing among snapshots needs a base config that writes them
+        (format!("{STUDY}[select]\n"), "snapshot_every"),
     ];
     // the references' model must exist for the checks after it: make one where they point
     let model_dir = dir.path().join("predator");
@@ -283,7 +297,7 @@ fn bad_studies_are_one_line_errors_naming_the_file_and_the_field() {
         model_dir.to_str().unwrap(),
     ]));
     std::fs::rename(model_dir.join("model"), &pred).unwrap();
-    base_config(dir.path(), &pred);
+    base_config(dir.path(), &pred, "");
     let study_text_model = |s: &str| s.replace("predator/model", pred.to_str().unwrap());
     for (text, field) in cases {
         let study = dir.path().join("bad.toml");
@@ -305,4 +319,90 @@ fn bad_studies_are_one_line_errors_naming_the_file_and_the_field() {
         );
     }
     assert!(!dir.path().join("out/runs").exists());
+}
+
+#[test]
+fn a_study_that_selects_tests_each_runs_best_snapshot_on_validation_seeds() {
+    let (dir, _) = setup();
+    base_config(
+        dir.path(),
+        &dir.path().join("predator/model"),
+        "snapshot_every = 2",
+    );
+    let study = dir.path().join("select.toml");
+    std::fs::write(
+        &study,
+        r#"base = "base.toml"
+train_seeds = [1]
+test_episodes = 4
+test_seed = 500
+test_steps = 30
+[[variant]]
+name = "full"
+[select]
+metric = "nearest_prey_distance"
+goal = "max"
+episodes = 3
+seed = 900
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let v = ablation(&study, &out);
+    let run = out.join("runs/full/seed1");
+    let sel: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("selection.json")).unwrap())
+            .unwrap();
+    // the snapshots of episodes 2 and 4, then the final model
+    let cands = sel["candidates"].as_array().unwrap();
+    let episodes: Vec<Option<u64>> = cands.iter().map(|c| c["episode"].as_u64()).collect();
+    assert_eq!(episodes, vec![Some(2), Some(4), None]);
+    let scores: Vec<f64> = cands.iter().map(|c| c["score"].as_f64().unwrap()).collect();
+    let chosen = sel["chosen"].as_u64().unwrap() as usize;
+    assert!(scores.iter().all(|s| *s <= scores[chosen]), "{scores:?}");
+    // the final model is the snapshot of episode 4: the same score, and the earlier one wins ties
+    assert_eq!(scores[1], scores[2]);
+    assert_ne!(chosen, 2);
+    // a score is the statistic of `swarmlens eval` on the validation seeds
+    let model = cands[chosen]["model"].as_str().unwrap();
+    let e = dir.path().join("eval");
+    let o = swarmlens(&[
+        "eval",
+        "--model",
+        model,
+        "--world",
+        "tests/data/train/tiny_walled.toml",
+        "--episodes",
+        "3",
+        "--seed",
+        "900",
+        "--steps",
+        "30",
+        "--out",
+        e.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let ev: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let want = ev["mean_over_steps"]["nearest_prey_distance"]["mean"]
+        .as_f64()
+        .unwrap();
+    assert!((scores[chosen] - want).abs() < 1e-9, "{} vs {want}", scores[chosen]);
+    // the chosen model is the one tested, and the summary and the plot say so
+    assert_eq!(v["conditions"][0]["seeds"][0]["model"], model);
+    assert_eq!(v["selections"][0]["chosen"]["model"], model);
+    assert!(out.join("selection.png").exists());
+    // a second invocation reuses the choice
+    let before = std::fs::metadata(run.join("selection.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    let again = ablation(&study, &out);
+    assert_eq!(
+        std::fs::metadata(run.join("selection.json"))
+            .unwrap()
+            .modified()
+            .unwrap(),
+        before
+    );
+    assert_eq!(again["conditions"], v["conditions"]);
 }

@@ -6,7 +6,8 @@
 //! training config per variant and training seed (the base config with that seed and that mask; paths made
 //! absolute) to `DIR/runs/VARIANT/seedS/train.toml`, trains the runs whose model does not exist yet (a run
 //! with a checkpoint but no model is resumed), as child processes, [`AblationConfig::parallel`] at a
-//! time, then evaluates every trained model and every [`Reference`] (a model as it is, optionally with
+//! time; with a [`Select`] rule it chooses each run's model among the snapshots the run wrote, on
+//! validation seeds ([`select`], `RUN/selection.json`); then it evaluates every trained model and every [`Reference`] (a model as it is, optionally with
 //! action channels fixed, e.g. the prey's `a_F` at its maximum) on the test seeds with the evaluation code
 //! of `swarmlens eval` ([`crate::cli::eval::run_episodes_with`]). It writes
 //!
@@ -16,7 +17,8 @@
 //! - `DIR/ablation.csv`: the same intervals, one line each; `DIR/episodes.csv`: every test episode's values;
 //! - `DIR/ablation_METRIC.png`: bars with 95% intervals per condition and training seed (Fig. 3c-d);
 //!   `DIR/ablation_METRIC_over_time.png`: the metric over the episode, mean and 95% band over all test
-//!   episodes of each condition.
+//!   episodes of each condition;
+//! - `DIR/selection.png`: with a [`Select`] rule, every run's validation score per snapshot.
 
 use crate::control::Controller;
 use crate::error::{Error, Result};
@@ -62,6 +64,9 @@ pub struct AblationConfig {
     /// The task metrics compared (default: [`DEFAULT_METRICS`]).
     #[serde(default = "default_metrics")]
     pub metrics: Vec<String>,
+    /// Choose every run's model among its snapshots on validation seeds (absent: the final model).
+    #[serde(default)]
+    pub select: Option<Select>,
     /// The variants trained.
     #[serde(default, rename = "variant")]
     pub variants: Vec<Variant>,
@@ -78,6 +83,65 @@ fn default_test_seed() -> u64 {
 }
 fn default_metrics() -> Vec<String> {
     DEFAULT_METRICS.iter().map(|s| s.to_string()).collect()
+}
+
+/// How every trained run's model is chosen: each snapshot the run wrote (`snapshot_every` in the base
+/// config, `RUN/snapshots/epNNNNN/`) and its final model play `episodes` validation episodes from `seed`
+/// (seeds that must not overlap the test seeds), and the one with the best `statistic` of `metric` is
+/// tested; ties go to the earlier snapshot. The same rule for every variant, so that no variant is judged
+/// by the luck of where its training happened to stop. The default scores the prey's own objective (the
+/// catches per step, fewer is better), not one of the compared collective metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Select {
+    /// The task metric scored (default `catches`).
+    #[serde(default = "default_select_metric")]
+    pub metric: String,
+    /// `min` (default) or `max`: which end is best.
+    #[serde(default)]
+    pub goal: Goal,
+    /// `mean_over_steps` (default) or `final`.
+    #[serde(default)]
+    pub statistic: Statistic,
+    /// Validation episodes per candidate (default 10).
+    #[serde(default = "default_select_episodes")]
+    pub episodes: u64,
+    /// Seed of the first validation episode (default 2000). Validation episodes have the test episodes'
+    /// length (`test_steps`).
+    #[serde(default = "default_select_seed")]
+    pub seed: u64,
+}
+
+fn default_select_metric() -> String {
+    "catches".into()
+}
+fn default_select_episodes() -> u64 {
+    10
+}
+fn default_select_seed() -> u64 {
+    2000
+}
+
+/// Which end of a score is best.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Goal {
+    /// The smallest.
+    #[default]
+    Min,
+    /// The largest.
+    Max,
+}
+
+/// Which value of an episode is scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Statistic {
+    /// The mean over the steps after the start.
+    #[default]
+    MeanOverSteps,
+    /// The value at the final step.
+    Final,
 }
 
 /// A variant: the base config with observation slots masked (zeroed in training and evaluation).
@@ -262,6 +326,42 @@ impl Study {
                     format!(
                         "unknown metric {m:?} (the task's: {})",
                         metric_names.join(", ")
+                    ),
+                ));
+            }
+        }
+        if let Some(sel) = &cfg.select {
+            if !metric_names.contains(&sel.metric.as_str()) {
+                return Err(bad(
+                    "select.metric",
+                    format!(
+                        "unknown metric {:?} (the task's: {})",
+                        sel.metric,
+                        metric_names.join(", ")
+                    ),
+                ));
+            }
+            if sel.episodes == 0 {
+                return Err(bad("select.episodes", "must be > 0".into()));
+            }
+            let (a, b) = (sel.seed, sel.seed + sel.episodes);
+            let (c, d) = (cfg.test_seed, cfg.test_seed + cfg.test_episodes);
+            if a < d && c < b {
+                return Err(bad(
+                    "select.seed",
+                    format!(
+                        "validation seeds {a}..{b} overlap the test seeds {c}..{d}: a model would be chosen on the episodes it is tested on"
+                    ),
+                ));
+            }
+            if base.snapshot_every == 0 && !cfg.variants.is_empty() {
+                return Err(Error::input(
+                    &base_path,
+                    "train",
+                    "snapshot_every",
+                    format!(
+                        "{} chooses among snapshots (select), but the base config writes none: set snapshot_every",
+                        path.display()
                     ),
                 ));
             }
@@ -484,13 +584,32 @@ pub struct Episodes {
     pub curves: Vec<Vec<Vec<f64>>>,
 }
 
-/// Run the test episodes of `model` (every team with its policy; `fix`'s channels overwritten).
+/// Run the test episodes of `model` (every team with its policy; `fix`'s channels overwritten), scoring
+/// the study's metrics.
 pub fn evaluate(study: &Study, model: &Path, fix: &Fixed) -> Result<Episodes> {
+    evaluate_on(
+        study,
+        model,
+        fix,
+        (study.cfg.test_seed, study.cfg.test_episodes),
+        &study.cfg.metrics,
+    )
+}
+
+/// Run `episodes.1` episodes of `model` from seed `episodes.0` in the study's test world (every team with
+/// its policy; `fix`'s channels overwritten), scoring `metrics`.
+pub fn evaluate_on(
+    study: &Study,
+    model: &Path,
+    fix: &Fixed,
+    episodes: (u64, u64),
+    metrics: &[String],
+) -> Result<Episodes> {
     let args = crate::cli::eval::EvalArgs {
         model: Some(model.to_path_buf()),
         world: study.world.clone(),
-        episodes: study.cfg.test_episodes,
-        seed: study.cfg.test_seed,
+        episodes: episodes.1,
+        seed: episodes.0,
         steps: study.cfg.test_steps,
         controller: "policy".into(),
         controller_config: None,
@@ -516,9 +635,7 @@ pub fn evaluate(study: &Study, model: &Path, fix: &Fixed) -> Result<Episodes> {
         }
         Ok(out)
     })?;
-    let idx: Vec<usize> = study
-        .cfg
-        .metrics
+    let idx: Vec<usize> = metrics
         .iter()
         .map(|m| {
             names
@@ -549,6 +666,118 @@ pub fn evaluate(study: &Study, model: &Path, fix: &Fixed) -> Result<Episodes> {
         mean_values,
         curves,
     })
+}
+
+/// A snapshot (or the final model) of a run, scored on the validation episodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Its model directory.
+    pub model: PathBuf,
+    /// The training episode of a snapshot; `None` for the final model.
+    pub episode: Option<u64>,
+    /// The [`Select`] statistic's mean over the validation episodes (NaN counts as the worst).
+    pub score: f64,
+}
+
+/// How one run's model was chosen (`RUN/selection.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// The rule.
+    pub rule: Select,
+    /// Every candidate in training order, the final model last.
+    pub candidates: Vec<Candidate>,
+    /// The index of the chosen one.
+    pub chosen: usize,
+}
+
+impl Selection {
+    /// The chosen candidate.
+    pub fn model(&self) -> &Candidate {
+        &self.candidates[self.chosen]
+    }
+}
+
+/// The candidates of the run in `dir`: `dir/snapshots/epNNNNN/` in episode order, then `dir/model`.
+fn candidates(dir: &Path) -> Result<Vec<(PathBuf, Option<u64>)>> {
+    let mut out = Vec::new();
+    let snaps = dir.join("snapshots");
+    if snaps.is_dir() {
+        for e in std::fs::read_dir(&snaps).map_err(|e| Error::io(&snaps, e))? {
+            let e = e.map_err(|e| Error::io(&snaps, e))?;
+            let name = e.file_name().to_string_lossy().to_string();
+            if let Some(ep) = name.strip_prefix("ep").and_then(|n| n.parse::<u64>().ok()) {
+                if e.path().join("model.json").exists() {
+                    out.push((e.path(), Some(ep)));
+                }
+            }
+        }
+    }
+    out.sort_by_key(|c| c.1);
+    out.push((dir.join("model"), None));
+    Ok(out)
+}
+
+/// Choose the model of the trained run in `dir` by `rule` on the validation episodes; reuses
+/// `dir/selection.json` when it holds the same rule and candidates, else writes it.
+pub fn select(study: &Study, rule: &Select, dir: &Path) -> Result<Selection> {
+    let cands = candidates(dir)?;
+    let path = dir.join("selection.json");
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        if let Ok(old) = serde_json::from_str::<Selection>(&text) {
+            let same = old.rule == *rule
+                && old.candidates.len() == cands.len()
+                && old
+                    .candidates
+                    .iter()
+                    .zip(&cands)
+                    .all(|(a, b)| a.model == b.0 && a.episode == b.1);
+            if same {
+                return Ok(old);
+            }
+        }
+    }
+    let metric = [rule.metric.clone()];
+    let scored: Vec<Result<Candidate>> = cands
+        .par_iter()
+        .map(|(model, episode)| {
+            let e = evaluate_on(
+                study,
+                model,
+                &Fixed::new(),
+                (rule.seed, rule.episodes),
+                &metric,
+            )?;
+            let rows = match rule.statistic {
+                Statistic::MeanOverSteps => &e.mean_values,
+                Statistic::Final => &e.final_values,
+            };
+            let score = rows.iter().map(|r| r[0]).sum::<f64>() / rows.len().max(1) as f64;
+            Ok(Candidate {
+                model: model.clone(),
+                episode: *episode,
+                score,
+            })
+        })
+        .collect();
+    let candidates = scored.into_iter().collect::<Result<Vec<_>>>()?;
+    let key = |c: &Candidate| match (c.score.is_finite(), rule.goal) {
+        (false, _) => f64::INFINITY,
+        (true, Goal::Min) => c.score,
+        (true, Goal::Max) => -c.score,
+    };
+    let mut chosen = 0;
+    for (i, c) in candidates.iter().enumerate() {
+        if key(c) < key(&candidates[chosen]) {
+            chosen = i;
+        }
+    }
+    let sel = Selection {
+        rule: rule.clone(),
+        candidates,
+        chosen,
+    };
+    crate::io::write_json(&path, &serde_json::json!(sel))?;
+    Ok(sel)
 }
 
 /// A mean with its 95% t-interval and the number of values.
@@ -629,18 +858,29 @@ pub fn run(config: &Path, out: &Path, exe: &Path) -> Result<serde_json::Value> {
     let start = std::time::Instant::now();
     let runs = train_all(&study, out, exe)?;
     let train_seconds = start.elapsed().as_secs_f64();
+    let start = std::time::Instant::now();
+    let selections: Vec<Option<Selection>> = match &study.cfg.select {
+        Some(rule) => runs
+            .iter()
+            .map(|r| select(&study, rule, &r.dir).map(Some))
+            .collect::<Result<_>>()?,
+        None => vec![None; runs.len()],
+    };
+    let select_seconds = start.elapsed().as_secs_f64();
     let dir = config.parent().unwrap_or(Path::new("."));
     // every model to evaluate: (condition index, seed, model dir, fix)
     let mut jobs: Vec<Job> = Vec::new();
     let mut conditions: Vec<Condition> = Vec::new();
     for v in &study.cfg.variants {
-        for r in runs.iter().filter(|r| r.variant == v.name) {
-            jobs.push((
-                conditions.len(),
-                Some(r.seed),
-                r.dir.join("model"),
-                BTreeMap::new(),
-            ));
+        for (r, sel) in runs.iter().zip(&selections) {
+            if r.variant != v.name {
+                continue;
+            }
+            let model = match sel {
+                Some(s) => s.model().model.clone(),
+                None => r.dir.join("model"),
+            };
+            jobs.push((conditions.len(), Some(r.seed), model, BTreeMap::new()));
         }
         conditions.push(Condition {
             name: v.name.clone(),
@@ -672,17 +912,39 @@ pub fn run(config: &Path, out: &Path, exe: &Path) -> Result<serde_json::Value> {
     for ((c, seed, model, _), r) in jobs.into_iter().zip(results) {
         conditions[c].models.push((seed, model, r?));
     }
-    write_outputs(&study, out, &conditions, &runs, train_seconds, eval_seconds)
+    let seconds = Seconds {
+        train: train_seconds,
+        select: select_seconds,
+        eval: eval_seconds,
+    };
+    write_outputs(&study, out, &conditions, &runs, &selections, seconds)
 }
 
-/// Write `ablation.json`, `ablation.csv`, `episodes.csv` and the plots; returns the JSON.
+/// Wall-clock seconds of the study's stages.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct Seconds {
+    train: f64,
+    select: f64,
+    eval: f64,
+}
+
+/// `episode N` for a snapshot, `the final model` else.
+fn episode_label(c: &Candidate) -> String {
+    match c.episode {
+        Some(e) => format!("episode {e}"),
+        None => "the final model".into(),
+    }
+}
+
+/// Write `ablation.json`, `ablation.csv`, `episodes.csv` and the plots (and `selection.png`, each run's
+/// validation scores, when models are chosen); returns the JSON.
 fn write_outputs(
     study: &Study,
     out: &Path,
     conditions: &[Condition],
     runs: &[Run],
-    train_seconds: f64,
-    eval_seconds: f64,
+    selections: &[Option<Selection>],
+    seconds: Seconds,
 ) -> Result<serde_json::Value> {
     let metrics = &study.cfg.metrics;
     let nm = metrics.len();
@@ -807,6 +1069,37 @@ fn write_outputs(
         }
         crate::plot::line_plot(out.join(format!("ablation_{name}_over_time.png")), &plot)?;
     }
+    let selections_json: Vec<serde_json::Value> = runs
+        .iter()
+        .zip(selections)
+        .filter_map(|(r, s)| {
+            s.as_ref().map(|s| {
+                serde_json::json!({"variant": r.variant, "seed": r.seed, "chosen": s.model(), "rule": s.rule, "candidates": s.candidates})
+            })
+        })
+        .collect();
+    if let Some(rule) = &study.cfg.select {
+        let mut plot = crate::plot::LinePlot::new(
+            format!(
+                "choosing each run's model: {} ({:?}) over {} validation episodes from seed {}",
+                rule.metric, rule.statistic, rule.episodes, rule.seed
+            ),
+            "training episode of the snapshot",
+            format!("{} ({:?} is best)", rule.metric, rule.goal),
+        );
+        for (r, s) in runs.iter().zip(selections) {
+            if let Some(s) = s {
+                let snaps: Vec<&Candidate> =
+                    s.candidates.iter().filter(|c| c.episode.is_some()).collect();
+                plot.series.push(crate::plot::Series::new(
+                    format!("{} seed {} (chose {})", r.variant, r.seed, episode_label(s.model())),
+                    snaps.iter().map(|c| c.episode.unwrap_or(0) as f64).collect(),
+                    snaps.iter().map(|c| c.score).collect(),
+                ));
+            }
+        }
+        crate::plot::line_plot(out.join("selection.png"), &plot)?;
+    }
     let summary = serde_json::json!({
         "what": "ablation",
         "config": study.path.display().to_string(),
@@ -816,8 +1109,10 @@ fn write_outputs(
         "test_seed": study.cfg.test_seed,
         "metrics": metrics,
         "runs": runs,
-        "train_seconds": train_seconds,
-        "eval_seconds": eval_seconds,
+        "train_seconds": seconds.train,
+        "select_seconds": seconds.select,
+        "eval_seconds": seconds.eval,
+        "selections": selections_json,
         "conditions": json_conditions,
     });
     crate::io::write_atomic(out.join("ablation.csv"), csv.as_bytes())?;
