@@ -386,7 +386,11 @@ seed = 900
     let want = ev["mean_over_steps"]["nearest_prey_distance"]["mean"]
         .as_f64()
         .unwrap();
-    assert!((scores[chosen] - want).abs() < 1e-9, "{} vs {want}", scores[chosen]);
+    assert!(
+        (scores[chosen] - want).abs() < 1e-9,
+        "{} vs {want}",
+        scores[chosen]
+    );
     // the chosen model is the one tested, and the summary and the plot say so
     assert_eq!(v["conditions"][0]["seeds"][0]["model"], model);
     assert_eq!(v["selections"][0]["chosen"]["model"], model);

@@ -310,3 +310,59 @@ fn snapshots_are_model_directories_and_a_frozen_team_acts_with_its_model() {
     let err = Trainer::new(&both).err().expect("must fail").to_string();
     assert!(err.contains("frozen"), "{err}");
 }
+
+#[test]
+fn a_frozen_team_keeps_its_models_mask_in_its_actions_and_its_card() {
+    let dir = common::tempdir();
+    // predators trained with the prey's positions masked
+    let cfg = tiny_config(
+        dir.path(),
+        "masked.toml",
+        "mask = { predator = [\"nearest prey position\", \"other prey positions\"] }",
+        2,
+    );
+    let out = dir.path().join("masked");
+    swarmlens::train::run(&cfg, &out, false).unwrap();
+    let src = out.join("model");
+    let mask = swarmlens::policy::model::Model::load(&src)
+        .unwrap()
+        .team("predator")
+        .unwrap()
+        .mask
+        .clone();
+    assert!(!mask.is_empty());
+    // the same weights without the mask in their card
+    let unmasked = dir.path().join("unmasked");
+    std::fs::create_dir_all(&unmasked).unwrap();
+    for f in std::fs::read_dir(&src).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, unmasked.join(f.file_name().unwrap())).unwrap();
+    }
+    let mut card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(unmasked.join("model.json")).unwrap())
+            .unwrap();
+    card["teams"]["predator"]["mask"] = serde_json::json!([]);
+    std::fs::write(unmasked.join("model.json"), card.to_string()).unwrap();
+    let frozen = |name: &str, model: &std::path::Path| {
+        tiny_config(
+            dir.path(),
+            name,
+            &format!(
+                "teams = [\"prey\"]\nfrozen = {{ predator = {:?} }}",
+                model.display().to_string()
+            ),
+            1,
+        )
+    };
+    let (with_mask, without_mask) = (frozen("f1.toml", &src), frozen("f2.toml", &unmasked));
+    // the frozen predators act on masked observations: with the same weights unmasked they act otherwise
+    let rm = Trainer::new(&with_mask).unwrap().episode().unwrap();
+    let ru = Trainer::new(&without_mask).unwrap().episode().unwrap();
+    assert_ne!(rm.returns, ru.returns);
+    // and the mask stays in the card of the model trained against them
+    let out2 = dir.path().join("against_masked");
+    swarmlens::train::run(&with_mask, &out2, false).unwrap();
+    let m = swarmlens::policy::model::Model::load(out2.join("model")).unwrap();
+    assert_eq!(m.team("predator").unwrap().mask, mask);
+    assert!(m.team("prey").unwrap().mask.is_empty());
+}

@@ -1089,11 +1089,22 @@ fn write_outputs(
         );
         for (r, s) in runs.iter().zip(selections) {
             if let Some(s) = s {
-                let snaps: Vec<&Candidate> =
-                    s.candidates.iter().filter(|c| c.episode.is_some()).collect();
+                let snaps: Vec<&Candidate> = s
+                    .candidates
+                    .iter()
+                    .filter(|c| c.episode.is_some())
+                    .collect();
                 plot.series.push(crate::plot::Series::new(
-                    format!("{} seed {} (chose {})", r.variant, r.seed, episode_label(s.model())),
-                    snaps.iter().map(|c| c.episode.unwrap_or(0) as f64).collect(),
+                    format!(
+                        "{} seed {} (chose {})",
+                        r.variant,
+                        r.seed,
+                        episode_label(s.model())
+                    ),
+                    snaps
+                        .iter()
+                        .map(|c| c.episode.unwrap_or(0) as f64)
+                        .collect(),
                     snaps.iter().map(|c| c.score).collect(),
                 ));
             }

@@ -9,6 +9,7 @@
 
 pub mod assembly;
 pub mod layout;
+pub mod packing;
 pub mod pursuit;
 pub mod shape;
 pub mod view;

@@ -1,0 +1,55 @@
+//! How much of a target shape the robots can cover while no two of them are closer than r_avoid: the
+//! ceiling of the assembly coverage metric for a swarm that never has a reward collision
+//! ([`swarmlens::task::packing`]).
+//!
+//! `cargo run --release --example packing_bound [-- WORLD.toml ...]` (default: the star, the letter B and
+//! the hexagon worlds) prints, per world, the coverage of the best hexagonal lattice of spacing r_avoid and
+//! of the placement improved by random moves, and how many robots are inside.
+use swarmlens::task::{packing, Env, Task};
+
+fn main() -> std::process::ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let worlds = if args.is_empty() {
+        vec![
+            "worlds/star_assembly.toml".to_string(),
+            "worlds/letter_b_assembly.toml".into(),
+            "worlds/hexagon_assembly.toml".into(),
+        ]
+    } else {
+        args
+    };
+    for w in worlds {
+        let run = || -> swarmlens::error::Result<()> {
+            let world = swarmlens::world::World::load(&w)?;
+            let env = Env::new(&world, world.spec.seed)?;
+            let Task::Assembly(a) = env.task() else {
+                return Err(swarmlens::error::Error::input(
+                    &w,
+                    "task",
+                    "kind",
+                    "not an assembly world",
+                ));
+            };
+            let n = env.sim().len();
+            let r = a.r_avoid();
+            let p = packing::spaced_cover(a, n, 200_000, 1);
+            let (lattice, improved) = (p.lattice_coverage, p.coverage);
+            let inside = p
+                .positions
+                .iter()
+                .filter(|q| a.shape().is_inside(**q))
+                .count();
+            println!(
+                "{w}: {n} robots, {} cells, r_avoid {r} m, occupancy radius {} m: best hexagonal lattice covers {lattice:.3}, improved placement {improved:.3} ({inside} robots inside), no pair closer than r_avoid",
+                a.shape().len(),
+                a.occupancy_radius()
+            );
+            Ok(())
+        };
+        if let Err(e) = run() {
+            eprintln!("error: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    }
+    std::process::ExitCode::SUCCESS
+}

@@ -1,0 +1,162 @@
+//! The ceiling of the assembly coverage for a swarm that never has a reward collision: how much of a
+//! target shape `n` robots cover (occupancy at the task's occupancy radius) while no two of them are closer
+//! than r_avoid. [`spaced_cover`] finds such a placement: the best hexagonal lattice of spacing r_avoid
+//! (rotations every degree, 16 x 16 offsets per lattice cell, robots put greedily on the lattice points
+//! that add the most uncovered cells), then seeded random moves of one robot that keep every pair at least
+//! r_avoid apart and never lower the coverage. The placement exists, so its coverage is a lower bound on
+//! the ceiling. `cargo run --release --example packing_bound` prints it for the shipped shapes.
+use crate::task::assembly::Assembly;
+use rand::{Rng, SeedableRng};
+
+/// A placement of robots with no pair closer than r_avoid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Packing {
+    /// The robots' positions.
+    pub positions: Vec<[f64; 2]>,
+    /// The fraction of the shape's cells covered by the best lattice placement.
+    pub lattice_coverage: f64,
+    /// The fraction covered after the random moves (at least `lattice_coverage`).
+    pub coverage: f64,
+}
+
+/// Place `n` robots on `a`'s shape with no pair closer than `a.r_avoid()`, covering as many cells as the
+/// search finds (`iters` random moves after the lattice, from `seed`).
+pub fn spaced_cover(a: &Assembly, n: usize, iters: usize, seed: u64) -> Packing {
+    let r = a.r_avoid();
+    let (lattice_coverage, mut positions) = best_lattice(a, n, r);
+    let coverage = improve(a, &mut positions, r, iters, seed);
+    Packing {
+        positions,
+        lattice_coverage,
+        coverage,
+    }
+}
+
+/// Cells covered `count[c]` times by the robots at `pos`.
+fn counts(a: &Assembly, pos: &[[f64; 2]]) -> Vec<u32> {
+    let mut count = vec![0u32; a.shape().len()];
+    for p in pos {
+        a.shape()
+            .for_each_cell_within(*p, a.occupancy_radius(), |c, _| count[c] += 1);
+    }
+    count
+}
+
+/// The cells a robot at `p` covers.
+fn covered(a: &Assembly, p: [f64; 2]) -> Vec<usize> {
+    let mut v = Vec::new();
+    a.shape()
+        .for_each_cell_within(p, a.occupancy_radius(), |c, _| v.push(c));
+    v
+}
+
+/// The best greedy placement of `n` robots on hexagonal lattices of spacing `r`.
+fn best_lattice(a: &Assembly, n: usize, r: f64) -> (f64, Vec<[f64; 2]>) {
+    let cells = a.shape().cells();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for c in cells {
+        for k in 0..2 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+    let reach = ((hi[0] - lo[0]).hypot(hi[1] - lo[1])) / 2.0 + r;
+    let m = (reach / r).ceil() as i64 + 1;
+    let mut best = (0.0, Vec::new());
+    for deg in 0..60 {
+        // a hair wider than r, so that rounding never puts two lattice points closer than r
+        let s = r * (1.0 + 1e-9);
+        let th = (deg as f64).to_radians();
+        let a1 = [s * th.cos(), s * th.sin()];
+        let th2 = th + std::f64::consts::FRAC_PI_3;
+        let a2 = [s * th2.cos(), s * th2.sin()];
+        for ou in 0..16 {
+            for ov in 0..16 {
+                let (u, v) = (ou as f64 / 16.0, ov as f64 / 16.0);
+                let mut points: Vec<Vec<usize>> = Vec::new();
+                let mut where_: Vec<[f64; 2]> = Vec::new();
+                for i in -m..=m {
+                    for j in -m..=m {
+                        let (fi, fj) = (i as f64 + u, j as f64 + v);
+                        let p = [
+                            centre[0] + fi * a1[0] + fj * a2[0],
+                            centre[1] + fi * a1[1] + fj * a2[1],
+                        ];
+                        let c = covered(a, p);
+                        if !c.is_empty() {
+                            points.push(c);
+                            where_.push(p);
+                        }
+                    }
+                }
+                let mut taken = vec![false; cells.len()];
+                let mut used = vec![false; points.len()];
+                let (mut total, mut pos) = (0usize, Vec::new());
+                for _ in 0..n.min(points.len()) {
+                    let gain = |k: usize| points[k].iter().filter(|&&c| !taken[c]).count();
+                    let Some(k) = (0..points.len())
+                        .filter(|&k| !used[k])
+                        .max_by_key(|&k| gain(k))
+                    else {
+                        break;
+                    };
+                    total += gain(k);
+                    used[k] = true;
+                    for &c in &points[k] {
+                        taken[c] = true;
+                    }
+                    pos.push(where_[k]);
+                }
+                let cov = total as f64 / cells.len() as f64;
+                if cov > best.0 {
+                    best = (cov, pos);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Random single-robot moves that keep every pair at least `r` apart and never lower the coverage.
+fn improve(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) -> f64 {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut count = counts(a, pos);
+    let n_cells = count.len() as f64;
+    let mut cov = count.iter().filter(|&&c| c > 0).count();
+    for it in 0..iters {
+        let k = rng.random_range(0..pos.len());
+        let step = 0.03 * (1.0 - it as f64 / iters as f64) + 0.002;
+        let q = [
+            pos[k][0] + rng.random_range(-step..=step),
+            pos[k][1] + rng.random_range(-step..=step),
+        ];
+        let apart = pos
+            .iter()
+            .enumerate()
+            .all(|(j, p)| j == k || (p[0] - q[0]).hypot(p[1] - q[1]) >= r);
+        if !apart {
+            continue;
+        }
+        let (old, new) = (covered(a, pos[k]), covered(a, q));
+        for &c in &old {
+            count[c] -= 1;
+        }
+        for &c in &new {
+            count[c] += 1;
+        }
+        let now = count.iter().filter(|&&c| c > 0).count();
+        if now >= cov {
+            cov = now;
+            pos[k] = q;
+        } else {
+            for &c in &new {
+                count[c] -= 1;
+            }
+            for &c in &old {
+                count[c] += 1;
+            }
+        }
+    }
+    cov as f64 / n_cells
+}
