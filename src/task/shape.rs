@@ -742,13 +742,23 @@ impl PlacedShape {
                 }
             }
         };
+        // p's squared distance to the grid's box: for a point outside it (most of an ARM's grid around a
+        // small shape), every cell c satisfies |c - p|^2 >= |c - p'|^2 + |p - p'|^2, p' the projection
+        // of p onto the box (a convex set holding every cell).
+        let out2: f64 = (0..2)
+            .map(|a| {
+                let (lo, hi) = (g.origin[a], g.origin[a] + g.size * [g.nx, g.ny][a] as f64);
+                let d = (lo - p[a]).max(p[a] - hi).max(0.0);
+                d * d
+            })
+            .sum();
         let max_ring = nx.max(ny);
         for k in 0..=max_ring {
-            // Every point of a bucket in ring k is at least (k - 1) bucket sizes from p (or from p's
-            // projection onto the grid, which is no farther from any cell).
+            // Every point of a bucket in ring k is at least (k - 1) bucket sizes from p' (p itself when it
+            // is inside the box), which lies in p's clamped bucket.
             if k > 0 {
                 let bound = (k - 1) as f64 * g.size;
-                if bound * bound > best.1 {
+                if bound * bound + out2 > best.1 {
                     break;
                 }
             }
