@@ -15,8 +15,9 @@ issue's behaviour targets for the model:
 - pursuit_open: final polarisation >= 0.7 and nearest-prey distance <= 0.75 of its start with predators;
   polarisation >= 0.7 and nearest-prey distance within 10% of step 50 without; tie-break: the sum of the
   two polarisations.
-- pursuit_walled: milling >= 0.4 and wall contacts < 1% of prey-steps, with and without predators;
-  tie-break: the sum of the two millings.
+- pursuit_walled: milling >= 0.4 and wall contacts < 1% of prey-steps, with and without predators (issue
+  4), and the confined-arena critic (`swarmlens explain confined --seed S` on each validation seed, issue 5)
+  above its at-wall value in >= 90% of prey-steps on average; tie-break: the sum of the two millings.
 
 The snapshot meeting most targets (on the validation means) wins; ties go to the tie-break. The table of
 every snapshot is written to RUN_DIR/selection.csv and the choice to RUN_DIR/selection.json; with
@@ -85,9 +86,18 @@ def score(name, model, episodes, seed, tmp):
             "no_predators_wall_contacts_per_prey_step":
                 m(alone, "derived", "wall_contacts_per_prey_step"),
         }
+        fractions = []
+        for s in range(seed, seed + episodes):
+            out = os.path.join(tmp, "confined")
+            subprocess.run([BIN, "explain", "confined", "--model", model, "--world", os.path.join(ROOT, world),
+                            "--seed", str(s), "--out", out], check=True, stdout=subprocess.DEVNULL)
+            with open(os.path.join(out, "summary.json")) as f:
+                fractions.append(json.load(f)["fraction_critic_above_wall_value"])
+        row["confined_critic_above_wall"] = sum(fractions) / len(fractions)
         met = ((row["milling"] >= 0.4) + (row["wall_contacts_per_prey_step"] < 0.01)
                + (row["no_predators_milling"] >= 0.4)
-               + (row["no_predators_wall_contacts_per_prey_step"] < 0.01))
+               + (row["no_predators_wall_contacts_per_prey_step"] < 0.01)
+               + (row["confined_critic_above_wall"] >= 0.9))
         return met, row["milling"] + row["no_predators_milling"], row
     sys.exit(f"unknown model name {name!r}")
 
