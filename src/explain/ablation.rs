@@ -501,29 +501,44 @@ pub fn train_all(study: &Study, out: &Path, exe: &Path) -> Result<Vec<Run>> {
             runs.push(run);
         }
     }
-    let parallel = study.parallel();
-    for batch in todo.chunks(parallel) {
-        let results: Vec<Result<(String, f64)>> = std::thread::scope(|s| {
-            let handles: Vec<_> = batch
-                .iter()
-                .map(|&i| {
-                    let dir = runs[i].dir.clone();
-                    s.spawn(move || train_one(exe, &dir))
+    // `parallel` workers take the next run as soon as theirs ends
+    let parallel = study.parallel().min(todo.len()).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Vec<(usize, Result<(String, f64)>)>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..parallel)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        let Some(&i) = todo.get(k) else { break };
+                        let r = train_one(exe, &runs[i].dir);
+                        let failed = r.is_err();
+                        done.push((i, r));
+                        if failed {
+                            break;
+                        }
+                    }
+                    done
                 })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| {
-                    h.join()
-                        .unwrap_or_else(|_| Err(Error::Invalid("training thread panicked".into())))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![(
+                        usize::MAX,
+                        Err(Error::Invalid("training thread panicked".into())),
+                    )]
                 })
-                .collect()
-        });
-        for (&i, r) in batch.iter().zip(results) {
-            let (status, seconds) = r?;
-            runs[i].status = status;
-            runs[i].seconds = seconds;
-        }
+            })
+            .collect()
+    });
+    for (i, r) in results.into_iter().flatten() {
+        let (status, seconds) = r?;
+        runs[i].status = status;
+        runs[i].seconds = seconds;
     }
     Ok(runs)
 }
