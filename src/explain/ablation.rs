@@ -504,7 +504,7 @@ pub fn train_all(study: &Study, out: &Path, exe: &Path) -> Result<Vec<Run>> {
     // `parallel` workers take the next run as soon as theirs ends
     let parallel = study.parallel().min(todo.len()).max(1);
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<Vec<(usize, Result<(String, f64)>)>> = std::thread::scope(|s| {
+    let results: Vec<Vec<(usize, Trained)>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..parallel)
             .map(|_| {
                 s.spawn(|| {
@@ -542,6 +542,9 @@ pub fn train_all(study: &Study, out: &Path, exe: &Path) -> Result<Vec<Run>> {
     }
     Ok(runs)
 }
+
+/// A training run's outcome: its status (`trained` or `resumed`) and wall-clock seconds.
+type Trained = Result<(String, f64)>;
 
 /// A config's text without its comment lines.
 fn body(text: &str) -> String {
