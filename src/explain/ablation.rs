@@ -1097,13 +1097,21 @@ fn write_outputs(
         })
         .collect();
     if let Some(rule) = &study.cfg.select {
+        let statistic = match rule.statistic {
+            Statistic::MeanOverSteps => "mean over the steps",
+            Statistic::Final => "final step",
+        };
+        let best = match rule.goal {
+            Goal::Min => "lower is better",
+            Goal::Max => "higher is better",
+        };
         let mut plot = crate::plot::LinePlot::new(
             format!(
-                "choosing each run's model: {} ({:?}) over {} validation episodes from seed {}",
-                rule.metric, rule.statistic, rule.episodes, rule.seed
+                "snapshot choice: {} episodes from seed {}",
+                rule.episodes, rule.seed
             ),
             "training episode of the snapshot",
-            format!("{} ({:?} is best)", rule.metric, rule.goal),
+            format!("{} ({statistic}; {best})", rule.metric),
         );
         for (r, s) in runs.iter().zip(selections) {
             if let Some(s) = s {
