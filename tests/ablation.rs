@@ -111,15 +111,20 @@ fn setup() -> (tempfile::TempDir, std::path::PathBuf) {
     (dir, study)
 }
 
-fn ablation(study: &Path, out: &Path) -> serde_json::Value {
-    let o = swarmlens(&[
+/// `swarmlens explain ablation --config STUDY --out OUT`.
+fn run_study(study: &Path, out: &Path) -> std::process::Output {
+    swarmlens(&[
         "explain",
         "ablation",
         "--config",
         study.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ])
+}
+
+fn ablation(study: &Path, out: &Path) -> serde_json::Value {
+    let o = run_study(study, out);
     ok(&o);
     serde_json::from_str(&std::fs::read_to_string(out.join("ablation.json")).unwrap()).unwrap()
 }
@@ -302,14 +307,7 @@ fn bad_studies_are_one_line_errors_naming_the_file_and_the_field() {
     for (text, field) in cases {
         let study = dir.path().join("bad.toml");
         std::fs::write(&study, study_text_model(&text)).unwrap();
-        let o = swarmlens(&[
-            "explain",
-            "ablation",
-            "--config",
-            study.to_str().unwrap(),
-            "--out",
-            dir.path().join("out").to_str().unwrap(),
-        ]);
+        let o = run_study(&study, &dir.path().join("out"));
         assert_eq!(o.status.code(), Some(2), "{field}: {o:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(err.trim().lines().count(), 1, "{err}");
