@@ -345,7 +345,10 @@ impl Study {
                 return Err(bad("select.episodes", "must be > 0".into()));
             }
             let (a, b) = (sel.seed, sel.seed.saturating_add(sel.episodes));
-            let (c, d) = (cfg.test_seed, cfg.test_seed.saturating_add(cfg.test_episodes));
+            let (c, d) = (
+                cfg.test_seed,
+                cfg.test_seed.saturating_add(cfg.test_episodes),
+            );
             if a < d && c < b {
                 return Err(bad(
                     "select.seed",
