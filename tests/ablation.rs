@@ -4,18 +4,11 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 use swarmlens::control::{Controller, Zero};
 use swarmlens::explain::ablation::FixedChannels;
 use swarmlens::policy::model::Model;
 
-fn swarmlens(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmlens"))
-        .args(args)
-        .current_dir(common::root())
-        .output()
-        .expect("run swarmlens")
-}
+use common::swarmlens;
 
 fn ok(out: &std::process::Output) {
     assert!(

@@ -1,15 +1,7 @@
 //! The command line: outputs as documented, bad input as one line on stderr and exit code 2.
 mod common;
 
-use std::process::Command;
-
-fn swarmlens(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmlens"))
-        .args(args)
-        .current_dir(common::root())
-        .output()
-        .expect("run swarmlens")
-}
+use common::swarmlens;
 
 #[test]
 fn robot_prints_the_derived_spec_as_json() {

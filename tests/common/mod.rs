@@ -88,3 +88,12 @@ impl swarmlens::control::Controller for Chaser {
         Ok(())
     }
 }
+
+/// Run the `swarmlens` binary with `args` in the repository root.
+pub fn swarmlens(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_swarmlens"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run swarmlens")
+}
