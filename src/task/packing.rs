@@ -138,14 +138,21 @@ fn improve(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) 
         if !apart {
             continue;
         }
+        // the coverage after the move, from the cells whose count crosses zero
         let (old, new) = (covered(a, pos[k]), covered(a, q));
+        let mut now = cov;
         for &c in &old {
             count[c] -= 1;
+            if count[c] == 0 {
+                now -= 1;
+            }
         }
         for &c in &new {
+            if count[c] == 0 {
+                now += 1;
+            }
             count[c] += 1;
         }
-        let now = count.iter().filter(|&&c| c > 0).count();
         if now >= cov {
             cov = now;
             pos[k] = q;
