@@ -231,3 +231,65 @@ fn sgm_of_a_linear_map_is_its_slope_per_metre() {
         &g.values[..5]
     );
 }
+
+#[test]
+fn a_critic_arm_adds_back_the_shaping_potential_its_critic_was_trained_with() {
+    // the shipped assembly model's card with a spacing weight added: the critic map then differs from the
+    // plain one by -weight * (neighbours' intrusion inside r_avoid) at every cell, and nowhere else
+    use swarmlens::explain::arm::{arm, ArmOutput, ArmSpec};
+    let root = common::root();
+    let dir = common::tempdir();
+    let src = root.join("models/assembly");
+    for f in ["model.json", "actor.safetensors", "critic.safetensors"] {
+        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
+    }
+    let card = dir.path().join("model.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&card).unwrap()).unwrap();
+    json["reward_shaping"]["spacing_weight"] = 5.0.into();
+    std::fs::write(&card, json.to_string()).unwrap();
+    let plain = swarmlens::policy::model::Model::load(&src).unwrap();
+    let spaced = swarmlens::policy::model::Model::load(dir.path()).unwrap();
+    let env = run("star_assembly.toml", 20);
+    let snap = env.snapshot();
+    let spec = ArmSpec {
+        grid: (48, 48),
+        extent: None,
+        team: 0,
+        output: ArmOutput::Critic,
+        state: ProbeState::Nearest,
+        seed: 1,
+    };
+    let a = arm(&env, &snap, &plain.for_team(&env, 0).unwrap(), &spec).unwrap();
+    let b = arm(&env, &snap, &spaced.for_team(&env, 0).unwrap(), &spec).unwrap();
+    let swarmlens::task::Task::Assembly(task) = env.task() else {
+        panic!("an assembly world")
+    };
+    let r_avoid = task.r_avoid();
+    let (mut near, mut far) = (0, 0);
+    for (k, c) in a.centers().iter().enumerate() {
+        let mut d: Vec<f64> = env
+            .sim()
+            .positions()
+            .iter()
+            .map(|p| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt())
+            .filter(|&d| d <= 0.4)
+            .collect();
+        d.sort_by(f64::total_cmp);
+        let intrusion: f64 = d.iter().take(6).map(|d| (r_avoid - d).max(0.0)).sum();
+        let diff = b.values[k] - a.values[k];
+        assert!(
+            (diff + 5.0 * intrusion).abs() < 1e-9,
+            "cell {c:?}: {diff} for an intrusion of {intrusion}"
+        );
+        if intrusion > 0.0 {
+            near += 1;
+        } else {
+            far += 1;
+        }
+    }
+    assert!(
+        near > 20 && far > 20,
+        "{near} cells near robots, {far} away"
+    );
+}

@@ -25,6 +25,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         r_avoid: Some(0.2),
         shaping: 0.0,
         shaping_gamma: 0.99,
+        spacing_shaping: 0.0,
     }
 }
 
@@ -270,9 +271,27 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
     let mut sp = spec(0.5);
     sp.shaping = 2.0;
     let a = Assembly::new(sp, &common::root().join("tests/data/x.toml"), 1, 2.0).unwrap();
-    assert_eq!(a.potential([0.05, 0.05]), 0.0, "no shaping inside");
+    let nobody = View {
+        arena: Arena::Walled { half_width: 2.0 },
+        positions: &[],
+        velocities: &[],
+        headings: &[],
+        teams: &[],
+    };
+    let mut scratch = swarmlens::task::assembly::Scratch::default();
+    let mut phi_at = |p: [f64; 2]| {
+        let o = swarmlens::task::view::Observer {
+            pos: p,
+            vel: [0.0; 2],
+            heading: 0.0,
+            team: 0,
+            exclude: None,
+        };
+        a.potential(&nobody, &o, &mut scratch)
+    };
+    assert_eq!(phi_at([0.05, 0.05]), 0.0, "no shaping inside");
     // 1.0 m right of the edge cell centre (0.45, 0.05): 1.0 - 0.0707 outside the inside radius
-    let phi = a.potential([1.45, 0.05]);
+    let phi = phi_at([1.45, 0.05]);
     assert!(
         (phi + 2.0 * (1.0 - 0.1f64 / 2.0f64.sqrt())).abs() < 1e-9,
         "{phi}"
@@ -307,5 +326,61 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
             "push {push}: reward {r}, moved {}",
             x1 - x0
         );
+    }
+}
+
+#[test]
+fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_those_that_close_in() {
+    // two robots 0.1 m apart, far outside the shape (no sparse reward), r_avoid 0.2: each one's potential is
+    // -spacing * (0.2 - d), so with a discount of 1 a step earns spacing times the change of distance
+    let w = common::world(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 2.0
+        [[population]]
+        name = "a"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = { kind = "uniform", min = [1.5, -0.05], max = [1.5, -0.05] }
+        [[population]]
+        name = "b"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = { kind = "uniform", min = [1.5, 0.05], max = [1.5, 0.05] }
+        [task]
+        kind = "assembly"
+        shape = "data/shapes/square.toml"
+        r_avoid = 0.2
+        spacing_shaping = 2.0
+        shaping_gamma = 1.0
+        "#,
+    );
+    let dist = |env: &swarmlens::task::Env| {
+        let p = env.sim().positions();
+        ((p[0][0] - p[1][0]).powi(2) + (p[0][1] - p[1][1]).powi(2)).sqrt()
+    };
+    for (push, sign) in [(1.0f32, 1.0), (-1.0, -1.0)] {
+        let mut env = swarmlens::task::Env::new(&w, 0).unwrap();
+        let d0 = dist(&env);
+        assert!((d0 - 0.1).abs() < 1e-9, "{d0}");
+        // robot a pushed down and b up (apart), or the other way (together)
+        let rewards = env.step(&[&[0.0, -push, 0.0, push]]).unwrap().rewards;
+        let d1 = dist(&env);
+        assert!(
+            sign * (d1 - d0) > 0.005,
+            "push {push}: distance {d0} -> {d1}"
+        );
+        for r in &rewards[0] {
+            let r = *r as f64;
+            assert!(
+                (r - 2.0 * (d1 - d0)).abs() < 1e-4,
+                "push {push}: reward {r}, distance {d0} -> {d1}"
+            );
+        }
     }
 }

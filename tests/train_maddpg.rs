@@ -366,3 +366,86 @@ fn a_frozen_team_keeps_its_models_mask_in_its_actions_and_its_card() {
     assert_eq!(m.team("predator").unwrap().mask, mask);
     assert!(m.team("prey").unwrap().mask.is_empty());
 }
+
+#[test]
+fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_does_not_fit() {
+    let dir = common::tempdir();
+    let cfg = tiny_config(dir.path(), "base.toml", "", 2);
+    let out = dir.path().join("base");
+    swarmlens::train::run(&cfg, &out, false).unwrap();
+    let src = out.join("model");
+    let model = swarmlens::policy::model::Model::load(&src).unwrap();
+    let bits = |m: &Mlp| -> Vec<u32> {
+        m.vars()
+            .into_iter()
+            .flat_map(|v| {
+                v.as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap()
+            })
+            .map(f32::to_bits)
+            .collect()
+    };
+    let init = tiny_config(
+        dir.path(),
+        "init.toml",
+        &format!("init = {{ prey = {:?} }}", src.display().to_string()),
+        2,
+    );
+    let tr = Trainer::new(&init).unwrap();
+    let fresh = Trainer::new(&cfg).unwrap();
+    let prey = tr.world.team_index("prey").unwrap();
+    let l = tr.learners[prey].as_ref().unwrap();
+    let p = model.team("prey").unwrap();
+    for (net, theirs) in [
+        (&l.actor, &p.actor),
+        (&l.actor_target, &p.actor),
+        (&l.critic, &p.critic),
+        (&l.critic_target, &p.critic),
+    ] {
+        assert_eq!(
+            bits(net),
+            bits(theirs),
+            "every prey network starts as the model's"
+        );
+    }
+    // the predators, not named, start as a fresh run's
+    let pred = 1 - prey;
+    assert_eq!(
+        bits(&tr.learners[pred].as_ref().unwrap().actor),
+        bits(&fresh.learners[pred].as_ref().unwrap().actor)
+    );
+    assert_ne!(
+        bits(&fresh.learners[prey].as_ref().unwrap().actor),
+        bits(&p.actor),
+        "a trained prey actor differs from a fresh one"
+    );
+    // a model of other widths, and an unknown team, are refused with the field named
+    let narrow = tiny_config(dir.path(), "narrow.toml", "", 1).with_file_name("narrow.toml");
+    let text = std::fs::read_to_string(&narrow)
+        .unwrap()
+        .replace("hidden = [32, 32]", "hidden = [16, 16]");
+    std::fs::write(&narrow, text).unwrap();
+    swarmlens::train::run(&narrow, &dir.path().join("narrow"), false).unwrap();
+    for (name, extra, needle) in [
+        (
+            "wide.toml",
+            format!(
+                "init = {{ prey = {:?} }}",
+                dir.path().join("narrow/model").display().to_string()
+            ),
+            "wide",
+        ),
+        (
+            "nobody.toml",
+            format!("init = {{ robot = {:?} }}", src.display().to_string()),
+            "unknown team",
+        ),
+    ] {
+        let c = tiny_config(dir.path(), name, &extra, 1);
+        let err = Trainer::new(&c).err().expect("must fail").to_string();
+        assert!(err.contains("init") && err.contains(needle), "{err}");
+    }
+}

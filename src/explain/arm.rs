@@ -124,12 +124,33 @@ pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) 
             match (&snapshot.task, policy.shaping) {
                 // a critic trained with potential-based shaping estimates Q - phi: add phi back
                 // (in parallel: a cell far outside the shape makes its nearest-cell search a long one)
-                (crate::task::Task::Assembly(a), Some(w)) => map
-                    .centers()
-                    .par_iter()
-                    .zip(v)
-                    .map(|(c, q)| q as f64 - w * a.distance_outside(*c))
-                    .collect(),
+                (crate::task::Task::Assembly(a), Some(w)) => {
+                    let view = snapshot.view(env.sim().arena());
+                    map.centers()
+                        .par_iter()
+                        .zip(v)
+                        .map_init(
+                            crate::task::assembly::Scratch::default,
+                            |scratch, (c, q)| {
+                                let o = crate::task::view::Observer {
+                                    pos: *c,
+                                    vel: [0.0; 2],
+                                    heading: 0.0,
+                                    team: spec.team,
+                                    exclude: None,
+                                };
+                                q as f64
+                                    + a.potential_with(
+                                        w.weight,
+                                        w.spacing_weight,
+                                        &view,
+                                        &o,
+                                        scratch,
+                                    )
+                            },
+                        )
+                        .collect()
+                }
                 _ => v.into_iter().map(|q| q as f64).collect(),
             }
         }

@@ -27,9 +27,19 @@ pub struct TeamPolicy {
     /// Slot names zeroed in training and evaluation.
     pub mask: Vec<String>,
     mask_idx: Vec<usize>,
-    /// Weight of the potential-based shaping the critic was trained with (assembly), if any: the critic
-    /// then estimates `Q - phi`, and [`crate::explain`] reports `Q = critic + phi` (Ng et al. 1999).
-    pub shaping: Option<f64>,
+    /// The potential-based shaping the critic was trained with (assembly), if any: the critic then
+    /// estimates `Q - phi`, and [`crate::explain`] reports `Q = critic + phi` (Ng et al. 1999).
+    pub shaping: Option<Shaping>,
+}
+
+/// Weights of the assembly's shaping potential (see [`crate::task::assembly::AssemblySpec`]).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Shaping {
+    /// Per metre outside the shape.
+    pub weight: f64,
+    /// Per metre of neighbours' intrusion inside r_avoid.
+    #[serde(default)]
+    pub spacing_weight: f64,
 }
 
 #[derive(Deserialize)]
@@ -45,14 +55,9 @@ struct TeamJson {
 }
 
 #[derive(Deserialize)]
-struct ShapingJson {
-    weight: f64,
-}
-
-#[derive(Deserialize)]
 struct ModelJson {
     #[serde(default)]
-    reward_shaping: Option<ShapingJson>,
+    reward_shaping: Option<Shaping>,
     task: String,
     teams: std::collections::BTreeMap<String, TeamJson>,
 }
@@ -81,7 +86,7 @@ impl Model {
         let mj: ModelJson = serde_json::from_value(card.clone())
             .map_err(|e| Error::input(&path, "json", "model", e.to_string()))?;
         let mut teams = Vec::new();
-        let shaping = mj.reward_shaping.as_ref().map(|s| s.weight);
+        let shaping = mj.reward_shaping;
         for (name, t) in mj.teams {
             let actor = Mlp::load(dir.join(&t.actor), t.actor_net.clone())?;
             let critic = Mlp::load(dir.join(&t.critic), t.critic_net.clone())?;

@@ -97,6 +97,12 @@ pub struct AssemblySpec {
     /// Discount of the shaping term (the training discount).
     #[serde(default = "default_shaping_gamma")]
     pub shaping_gamma: f64,
+    /// Weight of a second potential term, for the spacing of reward condition (2):
+    /// `phi -= spacing_shaping * sum_j max(0, r_avoid - d_j)` over the `n_neighbours` nearest robots
+    /// within `r_sense` (metres of intrusion). 0 (the default): none. Discounted by `shaping_gamma` as
+    /// the first term; it too leaves the optimal policies unchanged.
+    #[serde(default)]
+    pub spacing_shaping: f64,
 }
 
 fn default_shaping_gamma() -> f64 {
@@ -167,6 +173,7 @@ impl Assembly {
             ("occupancy_factor", spec.occupancy_factor),
             ("max_offset", spec.max_offset),
             ("max_rotation", spec.max_rotation),
+            ("spacing_shaping", spec.spacing_shaping),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
@@ -386,12 +393,59 @@ impl Assembly {
         }
     }
 
-    /// The shaping potential of a robot at `p`: `-shaping` times its distance outside the shape (0 inside).
-    pub fn potential(&self, p: [f64; 2]) -> f64 {
-        if self.spec.shaping == 0.0 {
-            return 0.0;
+    /// Whether the reward is shaped (either potential term has a weight).
+    pub fn shaped(&self) -> bool {
+        self.spec.shaping != 0.0 || self.spec.spacing_shaping != 0.0
+    }
+
+    /// The shaping potential of observer `o`: `-shaping` times its distance outside the shape (0 inside),
+    /// minus `spacing_shaping` times its [`Self::intrusion`].
+    pub fn potential(&self, view: &View, o: &Observer, scratch: &mut Scratch) -> f64 {
+        self.potential_with(
+            self.spec.shaping,
+            self.spec.spacing_shaping,
+            view,
+            o,
+            scratch,
+        )
+    }
+
+    /// [`Self::potential`] with the weights `shaping` and `spacing` given (e.g. those a critic was
+    /// trained with).
+    pub fn potential_with(
+        &self,
+        shaping: f64,
+        spacing: f64,
+        view: &View,
+        o: &Observer,
+        scratch: &mut Scratch,
+    ) -> f64 {
+        let mut phi = 0.0;
+        if shaping != 0.0 {
+            phi -= shaping * self.distance_outside(o.pos);
         }
-        -self.spec.shaping * self.distance_outside(p)
+        if spacing != 0.0 {
+            phi -= spacing * self.intrusion(view, o, scratch);
+        }
+        phi
+    }
+
+    /// How far the `n_neighbours` nearest robots of `o`'s team within `r_sense` reach inside `r_avoid`:
+    /// `sum_j max(0, r_avoid - d_j)` in m (0 when reward condition (2) holds).
+    pub fn intrusion(&self, view: &View, o: &Observer, scratch: &mut Scratch) -> f64 {
+        view.nearest(
+            o.pos,
+            Some(o.team),
+            o.exclude,
+            self.spec.n_neighbours,
+            self.spec.r_sense,
+            &mut scratch.neighbours,
+        );
+        scratch
+            .neighbours
+            .iter()
+            .map(|n| (self.r_avoid - n.dist).max(0.0))
+            .sum()
     }
 
     /// How far `p` lies outside the shape: its distance to the nearest cell centre beyond the inside

@@ -307,8 +307,17 @@ impl Env {
     fn refresh(&mut self) {
         if let Task::Assembly(a) = &mut self.task {
             a.update_occupancy(self.sim.positions());
-            for (phi, p) in self.potentials.iter_mut().zip(self.sim.positions()) {
-                *phi = a.potential(*p);
+            if a.shaped() {
+                let view = View {
+                    arena: self.sim.arena(),
+                    positions: self.sim.positions(),
+                    velocities: self.sim.velocities(),
+                    headings: self.sim.headings(),
+                    teams: &self.teams,
+                };
+                for (i, phi) in self.potentials.iter_mut().enumerate() {
+                    *phi = a.potential(&view, &view.observer(i), &mut self.scratch.asm);
+                }
             }
         }
     }
@@ -534,7 +543,7 @@ impl Env {
                         a.occupied(),
                         &mut self.scratch.asm,
                     );
-                    if a.spec.shaping != 0.0 {
+                    if a.shaped() {
                         *r += a.spec.shaping_gamma * phi - old;
                     }
                 }

@@ -95,6 +95,12 @@ pub struct TrainConfig {
     /// with a zero action.
     #[serde(default)]
     pub frozen: BTreeMap<String, PathBuf>,
+    /// Learning teams whose networks start from a trained model's instead of at random (team name ->
+    /// model directory, relative to the config), for fine-tuning: actor, critic and both targets are
+    /// copied; the optimiser moments, the replay buffer and the counters start fresh. The model must fit
+    /// the world's layouts and the config's network shapes.
+    #[serde(default)]
+    pub init: BTreeMap<String, PathBuf>,
     /// Also write the model directory every this many episodes into `DIR/snapshots/epNNNNN/` (for choosing
     /// a snapshot on validation seeds afterwards); 0 or absent: none.
     #[serde(default)]
@@ -264,6 +270,44 @@ impl Trainer {
             };
             let model = crate::policy::model::Model::load(&dir)?;
             frozen[t] = Some(model.for_team(env, t)?);
+        }
+        for (name, dir) in &cfg.init {
+            let t = world
+                .team_index(name)
+                .ok_or_else(|| bad("init", format!("unknown team {name:?}")))?;
+            let Some(l) = &mut learners[t] else {
+                return Err(bad(
+                    "init",
+                    format!("team {name:?} does not learn: nothing to initialise"),
+                ));
+            };
+            let dir = if dir.is_absolute() {
+                dir.clone()
+            } else {
+                base.join(dir)
+            };
+            let model = crate::policy::model::Model::load(&dir)?;
+            let p = model.for_team(env, t)?;
+            for (what, ours, theirs) in [
+                ("actor", &l.actor.spec, &p.actor.spec),
+                ("critic", &l.critic.spec, &p.critic.spec),
+            ] {
+                if ours != theirs {
+                    return Err(bad(
+                        "init",
+                        format!(
+                            "team {name:?}: the {what} of {} is {:?} wide, the config's is {:?}",
+                            dir.display(),
+                            theirs.sizes(),
+                            ours.sizes()
+                        ),
+                    ));
+                }
+            }
+            l.actor.copy_from(&p.actor)?;
+            l.actor_target.copy_from(&p.actor)?;
+            l.critic.copy_from(&p.critic)?;
+            l.critic_target.copy_from(&p.critic)?;
         }
         rng.set_stream(1);
         let counters = Counters {
@@ -608,8 +652,12 @@ impl Trainer {
             teams.insert(name.clone(), entry);
         }
         let shaping = match &self.world.spec.task {
-            Some(crate::task::TaskSpec::Assembly(a)) if a.shaping != 0.0 => {
-                serde_json::json!({"kind": "potential", "potential": "-weight * distance outside the shape", "weight": a.shaping, "gamma": a.shaping_gamma})
+            Some(crate::task::TaskSpec::Assembly(a))
+                if a.shaping != 0.0 || a.spacing_shaping != 0.0 =>
+            {
+                serde_json::json!({"kind": "potential",
+                    "potential": "-weight * distance outside the shape - spacing_weight * sum over the nearest neighbours of max(0, r_avoid - distance)",
+                    "weight": a.shaping, "spacing_weight": a.spacing_shaping, "gamma": a.shaping_gamma})
             }
             _ => serde_json::Value::Null,
         };
