@@ -26,6 +26,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         shaping: 0.0,
         shaping_gamma: 0.99,
         spacing_shaping: 0.0,
+        spacing_cost: 0.0,
     }
 }
 
@@ -381,6 +382,44 @@ fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_tho
                 (r - 2.0 * (d1 - d0)).abs() < 1e-4,
                 "push {push}: reward {r}, distance {d0} -> {d1}"
             );
+        }
+    }
+}
+
+#[test]
+fn a_spacing_cost_charges_every_step_spent_inside_r_avoid() {
+    // two robots at rest 0.1 m apart, r_avoid 0.2: each pays cost * 0.1 per step, for as long as it stays
+    let w = common::world(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 2.0
+        [[population]]
+        name = "a"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = { kind = "uniform", min = [1.5, -0.05], max = [1.5, -0.05] }
+        [[population]]
+        name = "b"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = { kind = "uniform", min = [1.5, 0.05], max = [1.5, 0.05] }
+        [task]
+        kind = "assembly"
+        shape = "data/shapes/square.toml"
+        r_avoid = 0.2
+        spacing_cost = 3.0
+        "#,
+    );
+    let mut env = swarmlens::task::Env::new(&w, 0).unwrap();
+    for step in 0..5 {
+        let rewards = env.step(&[&[0.0; 4]]).unwrap().rewards;
+        for r in &rewards[0] {
+            assert!((*r as f64 + 0.3).abs() < 1e-6, "step {step}: reward {r}");
         }
     }
 }

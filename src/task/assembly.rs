@@ -103,6 +103,11 @@ pub struct AssemblySpec {
     /// the first term; it too leaves the optimal policies unchanged.
     #[serde(default)]
     pub spacing_shaping: f64,
+    /// A cost per step of `spacing_cost` times the robot's intrusion (see `spacing_shaping`), subtracted
+    /// from the reward. Unlike the potential terms it changes the task: a robot pays for every step it
+    /// spends closer than r_avoid to a neighbour, inside the shape or not. 0 (the default): none.
+    #[serde(default)]
+    pub spacing_cost: f64,
 }
 
 fn default_shaping_gamma() -> f64 {
@@ -174,6 +179,7 @@ impl Assembly {
             ("max_offset", spec.max_offset),
             ("max_rotation", spec.max_rotation),
             ("spacing_shaping", spec.spacing_shaping),
+            ("spacing_cost", spec.spacing_cost),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));

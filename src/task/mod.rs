@@ -546,6 +546,10 @@ impl Env {
                     if a.shaped() {
                         *r += a.spec.shaping_gamma * phi - old;
                     }
+                    if a.spec.spacing_cost != 0.0 {
+                        *r -= a.spec.spacing_cost
+                            * a.intrusion(&view, &view.observer(i), &mut self.scratch.asm);
+                    }
                 }
             }
             Task::Free => {}

@@ -661,9 +661,18 @@ impl Trainer {
             }
             _ => serde_json::Value::Null,
         };
+        let cost = match &self.world.spec.task {
+            Some(crate::task::TaskSpec::Assembly(a)) if a.spacing_cost != 0.0 => {
+                serde_json::json!({"kind": "spacing cost per step",
+                    "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance)",
+                    "spacing_cost": a.spacing_cost})
+            }
+            _ => serde_json::Value::Null,
+        };
         let model = serde_json::json!({
             "format": "swarmlens-model-1",
             "reward_shaping": shaping,
+            "reward_cost": cost,
             "task": env.task().name(),
             "world": self.world.file.display().to_string(),
             "world_hash": self.world.hash,
