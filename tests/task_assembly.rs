@@ -330,11 +330,10 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
     }
 }
 
-#[test]
-fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_those_that_close_in() {
-    // two robots 0.1 m apart, far outside the shape (no sparse reward), r_avoid 0.2: each one's potential is
-    // -spacing * (0.2 - d), so with a discount of 1 a step earns spacing times the change of distance
-    let w = common::world(
+/// Two robots at rest 0.1 m apart, far outside a small square shape (no sparse reward), r_avoid 0.2, with
+/// the task settings `extra`.
+fn two_close_robots(extra: &str) -> swarmlens::world::World {
+    common::world(&format!(
         r#"
         [arena]
         kind = "walled"
@@ -345,22 +344,28 @@ fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_tho
         robot = "../robots/omni_disc.urdf"
         count = 1
         heading = 0.0
-        spawn = { kind = "uniform", min = [1.5, -0.05], max = [1.5, -0.05] }
+        spawn = {{ kind = "uniform", min = [1.5, -0.05], max = [1.5, -0.05] }}
         [[population]]
         name = "b"
         team = "robot"
         robot = "../robots/omni_disc.urdf"
         count = 1
         heading = 0.0
-        spawn = { kind = "uniform", min = [1.5, 0.05], max = [1.5, 0.05] }
+        spawn = {{ kind = "uniform", min = [1.5, 0.05], max = [1.5, 0.05] }}
         [task]
         kind = "assembly"
         shape = "data/shapes/square.toml"
         r_avoid = 0.2
-        spacing_shaping = 2.0
-        shaping_gamma = 1.0
-        "#,
-    );
+        {extra}
+        "#
+    ))
+}
+
+#[test]
+fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_those_that_close_in() {
+    // two robots 0.1 m apart, far outside the shape (no sparse reward), r_avoid 0.2: each one's potential is
+    // -spacing * (0.2 - d), so with a discount of 1 a step earns spacing times the change of distance
+    let w = two_close_robots("spacing_shaping = 2.0\nshaping_gamma = 1.0");
     let dist = |env: &swarmlens::task::Env| {
         let p = env.sim().positions();
         ((p[0][0] - p[1][0]).powi(2) + (p[0][1] - p[1][1]).powi(2)).sqrt()
@@ -389,32 +394,7 @@ fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_tho
 #[test]
 fn a_spacing_cost_charges_every_step_spent_inside_r_avoid() {
     // two robots at rest 0.1 m apart, r_avoid 0.2: each pays cost * 0.1 per step, for as long as it stays
-    let w = common::world(
-        r#"
-        [arena]
-        kind = "walled"
-        half_width = 2.0
-        [[population]]
-        name = "a"
-        team = "robot"
-        robot = "../robots/omni_disc.urdf"
-        count = 1
-        heading = 0.0
-        spawn = { kind = "uniform", min = [1.5, -0.05], max = [1.5, -0.05] }
-        [[population]]
-        name = "b"
-        team = "robot"
-        robot = "../robots/omni_disc.urdf"
-        count = 1
-        heading = 0.0
-        spawn = { kind = "uniform", min = [1.5, 0.05], max = [1.5, 0.05] }
-        [task]
-        kind = "assembly"
-        shape = "data/shapes/square.toml"
-        r_avoid = 0.2
-        spacing_cost = 3.0
-        "#,
-    );
+    let w = two_close_robots("spacing_cost = 3.0");
     let mut env = swarmlens::task::Env::new(&w, 0).unwrap();
     for step in 0..5 {
         let rewards = env.step(&[&[0.0; 4]]).unwrap().rewards;

@@ -106,21 +106,27 @@ fn the_replay_buffer_round_trips_and_overwrites_oldest_first() {
     );
 }
 
+/// Every parameter of `m`, as bits.
+fn bits(m: &Mlp) -> Vec<u32> {
+    m.vars()
+        .into_iter()
+        .flat_map(|v| {
+            v.as_tensor()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        })
+        .map(f32::to_bits)
+        .collect()
+}
+
 fn weights(tr: &Trainer) -> Vec<u32> {
     tr.learners
         .iter()
         .flatten()
         .flat_map(|l| [&l.actor, &l.critic, &l.actor_target, &l.critic_target])
-        .flat_map(|m| {
-            m.vars().into_iter().flat_map(|v| {
-                v.as_tensor()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap()
-            })
-        })
-        .map(f32::to_bits)
+        .flat_map(bits)
         .collect()
 }
 
@@ -375,19 +381,6 @@ fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_d
     swarmlens::train::run(&cfg, &out, false).unwrap();
     let src = out.join("model");
     let model = swarmlens::policy::model::Model::load(&src).unwrap();
-    let bits = |m: &Mlp| -> Vec<u32> {
-        m.vars()
-            .into_iter()
-            .flat_map(|v| {
-                v.as_tensor()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap()
-            })
-            .map(f32::to_bits)
-            .collect()
-    };
     let init = tiny_config(
         dir.path(),
         "init.toml",

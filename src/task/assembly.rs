@@ -472,15 +472,7 @@ impl Assembly {
         if !self.shape.is_inside(o.pos) {
             return 0.0;
         }
-        view.nearest(
-            o.pos,
-            Some(o.team),
-            o.exclude,
-            self.spec.n_neighbours,
-            self.spec.r_sense,
-            &mut scratch.neighbours,
-        );
-        if scratch.neighbours.iter().any(|n| n.dist < self.r_avoid) {
+        if self.intrusion(view, o, scratch) > 0.0 {
             return 0.0;
         }
         self.free_cells(o, occupied, &mut scratch.cells);

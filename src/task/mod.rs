@@ -178,6 +178,17 @@ pub struct Env {
     scratch: Scratch,
 }
 
+/// A view of `sim`'s agents (a free function, so that it can borrow beside a mutable task).
+fn live_view<'a>(sim: &'a Sim, teams: &'a [usize]) -> View<'a> {
+    View {
+        arena: sim.arena(),
+        positions: sim.positions(),
+        velocities: sim.velocities(),
+        headings: sim.headings(),
+        teams,
+    }
+}
+
 impl Env {
     /// An environment of `world`, reset with `seed` (a world without a `[task]` section gets [`Task::Free`]).
     pub fn new(world: &World, seed: u64) -> Result<Env> {
@@ -308,13 +319,7 @@ impl Env {
         if let Task::Assembly(a) = &mut self.task {
             a.update_occupancy(self.sim.positions());
             if a.shaped() {
-                let view = View {
-                    arena: self.sim.arena(),
-                    positions: self.sim.positions(),
-                    velocities: self.sim.velocities(),
-                    headings: self.sim.headings(),
-                    teams: &self.teams,
-                };
+                let view = live_view(&self.sim, &self.teams);
                 for (i, phi) in self.potentials.iter_mut().enumerate() {
                     *phi = a.potential(&view, &view.observer(i), &mut self.scratch.asm);
                 }
@@ -405,13 +410,7 @@ impl Env {
 
     /// A view of the live agents.
     pub fn view(&self) -> View<'_> {
-        View {
-            arena: self.sim.arena(),
-            positions: self.sim.positions(),
-            velocities: self.sim.velocities(),
-            headings: self.sim.headings(),
-            teams: &self.teams,
-        }
+        live_view(&self.sim, &self.teams)
     }
 
     /// The live scene (task, agents, occupancy).
@@ -524,13 +523,7 @@ impl Env {
         match &self.task {
             Task::Pursuit(p) => p.rewards(&self.teams, &self.actions, &contacts, &mut self.rewards),
             Task::Assembly(a) => {
-                let view = View {
-                    arena: self.sim.arena(),
-                    positions: self.sim.positions(),
-                    velocities: self.sim.velocities(),
-                    headings: self.sim.headings(),
-                    teams: &self.teams,
-                };
+                let view = live_view(&self.sim, &self.teams);
                 for (i, (r, (phi, old))) in self
                     .rewards
                     .iter_mut()
