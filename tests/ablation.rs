@@ -344,16 +344,13 @@ seed = 900
     let sel: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("selection.json")).unwrap())
             .unwrap();
-    // the snapshots of episodes 2 and 4, then the final model
+    // the snapshots of episodes 2 and 4; the final model is the snapshot of episode 4, scored once
     let cands = sel["candidates"].as_array().unwrap();
     let episodes: Vec<Option<u64>> = cands.iter().map(|c| c["episode"].as_u64()).collect();
-    assert_eq!(episodes, vec![Some(2), Some(4), None]);
+    assert_eq!(episodes, vec![Some(2), Some(4)]);
     let scores: Vec<f64> = cands.iter().map(|c| c["score"].as_f64().unwrap()).collect();
     let chosen = sel["chosen"].as_u64().unwrap() as usize;
     assert!(scores.iter().all(|s| *s <= scores[chosen]), "{scores:?}");
-    // the final model is the snapshot of episode 4: the same score, and the earlier one wins ties
-    assert_eq!(scores[1], scores[2]);
-    assert_ne!(chosen, 2);
     // a score is the statistic of `swarmlens eval` on the validation seeds
     let model = cands[chosen]["model"].as_str().unwrap();
     let e = dir.path().join("eval");

@@ -718,7 +718,8 @@ impl Selection {
     }
 }
 
-/// The candidates of the run in `dir`: `dir/snapshots/epNNNNN/` in episode order, then `dir/model`.
+/// The candidates of the run in `dir`: `dir/snapshots/epNNNNN/` in episode order, then `dir/model` when no
+/// snapshot holds its episode.
 fn candidates(dir: &Path) -> Result<Vec<(PathBuf, Option<u64>)>> {
     let mut out = Vec::new();
     let snaps = dir.join("snapshots");
@@ -734,7 +735,17 @@ fn candidates(dir: &Path) -> Result<Vec<(PathBuf, Option<u64>)>> {
         }
     }
     out.sort_by_key(|c| c.1);
-    out.push((dir.join("model"), None));
+    // the final model, unless the last snapshot already is it (a run whose length is a multiple of
+    // `snapshot_every` writes its last network twice)
+    let model = dir.join("model");
+    let card = model.join("model.json");
+    let last = crate::io::read_text(&card)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["counters"]["episode"].as_u64());
+    if last.is_none() || out.last().and_then(|c| c.1) != last {
+        out.push((model, None));
+    }
     Ok(out)
 }
 
