@@ -264,3 +264,102 @@ fn a_batch_steps_exactly_like_environments_stepped_one_by_one() {
         assert_eq!(b.sim().state(), s.sim().state());
     }
 }
+
+fn world_in_frame(frame: &str) -> swarmlens::world::World {
+    common::world(&format!(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 3.0
+        [[population]]
+        team = "predator"
+        robot = "../robots/predator.urdf"
+        count = 2
+        [[population]]
+        team = "prey"
+        robot = "../robots/prey.urdf"
+        count = 3
+        [task]
+        kind = "pursuit"
+        frame = "{frame}"
+        "#
+    ))
+}
+
+#[test]
+fn a_body_frame_observation_turns_with_the_robot_and_carries_no_compass() {
+    // prey 0 (agent 2) at the origin; the others around it, all with velocities
+    let p = [
+        [0.5, 0.2],
+        [-0.3, 0.6],
+        [0.0, 0.0],
+        [0.2, -0.4],
+        [-0.5, -0.1],
+    ];
+    let v = [
+        [0.1, 0.0],
+        [0.0, -0.2],
+        [0.3, 0.1],
+        [-0.1, 0.2],
+        [0.05, 0.05],
+    ];
+    let h = [0.3, -1.2, 0.7, 2.0, -2.5];
+    let state = |alpha: f64| {
+        let r = |q: [f64; 2]| {
+            let (c, s) = (alpha.cos(), alpha.sin());
+            [c * q[0] - s * q[1], s * q[0] + c * q[1]]
+        };
+        SimState {
+            step: 0,
+            positions: p.iter().map(|q| r(*q)).collect(),
+            velocities: v.iter().map(|q| r(*q)).collect(),
+            headings: h.iter().map(|a| a + alpha).collect(),
+        }
+    };
+    let obs = |frame: &str, alpha: f64| {
+        let mut env = Env::new(&world_in_frame(frame), 1).unwrap();
+        env.set_state(state(alpha)).unwrap();
+        obs_of(&mut env, 1, 0)
+    };
+    let (world, body) = (obs("world", 0.0), obs("body", 0.0));
+    // the body frame is the world frame rotated by minus the prey's heading
+    let (c, s) = (0.7f64.cos(), 0.7f64.sin());
+    let rot = |x: f32, y: f32| {
+        let (x, y) = (x as f64, y as f64);
+        [c * x + s * y, -s * x + c * y]
+    };
+    assert_eq!(&body[..2], &world[..2], "own position stays in world axes");
+    for (k, name) in [(2, "own velocity"), (6, "nearest predator position")] {
+        let want = rot(world[k], world[k + 1]);
+        assert!(
+            (body[k] as f64 - want[0]).abs() < 1e-6 && (body[k + 1] as f64 - want[1]).abs() < 1e-6,
+            "{name}: {:?} vs {want:?}",
+            &body[k..k + 2]
+        );
+    }
+    assert_eq!(&body[4..6], &[1.0, 0.0], "own orientation");
+    // turning the whole scene about the prey changes the world-frame observation, not the body-frame one
+    // (beyond the own position)
+    for alpha in [0.9, -2.2] {
+        let (w2, b2) = (obs("world", alpha), obs("body", alpha));
+        let moved = world[2..]
+            .iter()
+            .zip(&w2[2..])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(moved > 0.1, "world frame: {moved}");
+        for (k, (a, b)) in body.iter().zip(&b2).enumerate().skip(2) {
+            assert!((a - b).abs() < 1e-5, "alpha {alpha}: slot {k}: {a} vs {b}");
+        }
+    }
+    // a model trained in the world frame refuses a body-frame world, naming the encoding
+    let w = world_in_frame("body");
+    let env = Env::new(&w, 1).unwrap();
+    let m =
+        swarmlens::policy::model::Model::load(common::root().join("models/pursuit_open")).unwrap();
+    let err = m.for_team(&env, 1).err().expect("must refuse").to_string();
+    assert!(
+        err.contains("relative_position") || err.contains("encoding"),
+        "{err}"
+    );
+}

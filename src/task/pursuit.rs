@@ -40,6 +40,21 @@ pub struct PursuitSpec {
     pub energy_turn: f64,
     /// Penalty per step touching a wall.
     pub wall_penalty: f64,
+    /// The frame of the observation's vectors: `world` (PAPER-SPEC, the reference code) or `body`.
+    pub frame: Frame,
+}
+
+/// The frame the pursuit observation's vectors are written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Frame {
+    /// World axes (the default): a robot sees its own compass heading.
+    #[default]
+    World,
+    /// The robot's own axes (x along its heading): own velocity, neighbours' relative positions and
+    /// relative orientations rotated by minus its heading, own orientation always (1, 0). Nothing in the
+    /// observation but the own position is tied to the world's axes, so a policy cannot steer by compass.
+    Body,
 }
 
 impl Default for PursuitSpec {
@@ -55,6 +70,7 @@ impl Default for PursuitSpec {
             energy_thrust: 0.01,
             energy_turn: 0.1,
             wall_penalty: 0.1,
+            frame: Frame::World,
         }
     }
 }
@@ -159,6 +175,18 @@ impl Pursuit {
             .as_str(),
         );
         l.encode("padding", "zeros");
+        if self.spec.frame == Frame::Body {
+            l.encode(
+                "relative_position",
+                "body frame (x along own heading), minimum image on the torus",
+            );
+            l.encode(
+                "relative_orientation",
+                "difference of unit heading vectors h_j - h_i, in the body frame",
+            );
+            l.encode("own_orientation", "(1, 0): the body frame");
+            l.encode("own_velocity", "body frame");
+        }
         l
     }
 
@@ -177,13 +205,27 @@ impl Pursuit {
     ) {
         out.fill(0.0);
         let (hx, hy) = (o.heading.cos(), o.heading.sin());
+        // world-frame vectors into the observation's frame: the identity, or a rotation by -heading
+        let body = self.spec.frame == Frame::Body;
+        let rot = |v: [f64; 2]| -> [f32; 2] {
+            if body {
+                [
+                    (hx * v[0] + hy * v[1]) as f32,
+                    (hx * v[1] - hy * v[0]) as f32,
+                ]
+            } else {
+                [v[0] as f32, v[1] as f32]
+            }
+        };
+        let vel = rot(o.vel);
+        let own = rot([hx, hy]);
         out[..6].copy_from_slice(&[
             o.pos[0] as f32,
             o.pos[1] as f32,
-            o.vel[0] as f32,
-            o.vel[1] as f32,
-            hx as f32,
-            hy as f32,
+            vel[0],
+            vel[1],
+            own[0],
+            own[1],
         ]);
         let mut at = 6;
         for (team, n) in [
@@ -194,13 +236,15 @@ impl Pursuit {
                 view.nearest(o.pos, Some(t), o.exclude, n, self.spec.fov_radius, scratch);
                 for (k, nb) in scratch.iter().enumerate() {
                     let h = view.headings[nb.index];
-                    let s = &mut out[at + 4 * k..at + 4 * k + 4];
-                    s.copy_from_slice(&[
-                        nb.delta[0] as f32,
-                        nb.delta[1] as f32,
-                        (h.cos() - hx) as f32,
-                        (h.sin() - hy) as f32,
-                    ]);
+                    let d = rot(nb.delta);
+                    let dh = if body {
+                        // h_j - h_i rotated by -heading, computed from the angle difference
+                        let a = h - o.heading;
+                        [(a.cos() - 1.0) as f32, a.sin() as f32]
+                    } else {
+                        [(h.cos() - hx) as f32, (h.sin() - hy) as f32]
+                    };
+                    out[at + 4 * k..at + 4 * k + 4].copy_from_slice(&[d[0], d[1], dh[0], dh[1]]);
                 }
             }
             at += 4 * n;
