@@ -4,7 +4,7 @@
 Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--install] [--reuse]
 (the binary: $SWARMLENS_BIN, default target/release/swarmlens)
 
-NAME is assembly, pursuit_open or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
+NAME is assembly, pursuit_open, pursuit_open_body or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
 `snapshot_every` set (RUN_DIR/snapshots/epNNNNN/ plus the final RUN_DIR/model/). Every snapshot is run with
 `swarmlens eval` on the validation seeds SEED..SEED+EPISODES-1 -- disjoint from the test seeds 1000-1009 that
 scripts/evaluate_models.sh reports, so the selection does not see the test episodes -- and scored by the
@@ -12,7 +12,7 @@ issue's behaviour targets for the model:
 
 - assembly: star and letter B (training shapes; the left-out hexagon is never looked at): targets coverage
   >= 0.8 and reward collisions < 0.05 per robot-step on each; tie-break: mean coverage.
-- pursuit_open: final polarisation >= 0.7 and nearest-prey distance <= 0.75 of its start with predators;
+- pursuit_open (and pursuit_open_body): final polarisation >= 0.7 and nearest-prey distance <= 0.75 of its start with predators;
   polarisation >= 0.7 and nearest-prey distance within 10% of step 50 without; tie-break: the sum of the
   two polarisations.
 - pursuit_walled: milling >= 0.4 and wall contacts < 1% of prey-steps, with and without predators (issue
@@ -66,7 +66,7 @@ def score(name, model, episodes, seed, tmp):
     world = f"worlds/{name}.toml"
     full = evaluate(model, world, episodes, seed, [], tmp)
     alone = evaluate(model, world, episodes, seed, ["--without-team", "predator"], tmp)
-    if name == "pursuit_open":
+    if name in ("pursuit_open", "pursuit_open_body"):
         row = {
             "polarisation": m(full, "final", "polarisation"),
             "nnd_final_over_start": m(full, "derived", "nearest_prey_distance_final_over_start"),
