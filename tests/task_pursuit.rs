@@ -357,7 +357,7 @@ fn a_body_frame_observation_turns_with_the_robot_and_carries_no_compass() {
     let env = Env::new(&w, 1).unwrap();
     let m =
         swarmlens::policy::model::Model::load(common::root().join("models/pursuit_open")).unwrap();
-    let err = m.for_team(&env, 1).err().expect("must refuse").to_string();
+    let err = m.for_team(&env, 1).expect_err("must refuse").to_string();
     assert!(
         err.contains("relative_position") || err.contains("encoding"),
         "{err}"
