@@ -252,35 +252,11 @@ impl Trainer {
                 return Err(bad("mask", format!("unknown team {k:?}")));
             }
         }
-        let mut frozen = vec![None; world.teams.len()];
-        for (name, dir) in &cfg.frozen {
+        // a team's policy from a model directory named in the config (field `field`): (team, dir, policy)
+        let team_model = |field: &str, name: &str, dir: &PathBuf| -> Result<_> {
             let t = world
                 .team_index(name)
-                .ok_or_else(|| bad("frozen", format!("unknown team {name:?}")))?;
-            if learners[t].is_some() {
-                return Err(bad(
-                    "frozen",
-                    format!("team {name:?} is frozen but also learns: list the learning teams in `teams`"),
-                ));
-            }
-            let dir = if dir.is_absolute() {
-                dir.clone()
-            } else {
-                base.join(dir)
-            };
-            let model = crate::policy::model::Model::load(&dir)?;
-            frozen[t] = Some(model.for_team(env, t)?);
-        }
-        for (name, dir) in &cfg.init {
-            let t = world
-                .team_index(name)
-                .ok_or_else(|| bad("init", format!("unknown team {name:?}")))?;
-            let Some(l) = &mut learners[t] else {
-                return Err(bad(
-                    "init",
-                    format!("team {name:?} does not learn: nothing to initialise"),
-                ));
-            };
+                .ok_or_else(|| bad(field, format!("unknown team {name:?}")))?;
             let dir = if dir.is_absolute() {
                 dir.clone()
             } else {
@@ -288,6 +264,27 @@ impl Trainer {
             };
             let model = crate::policy::model::Model::load(&dir)?;
             let p = model.for_team(env, t)?;
+            Ok((t, dir, p))
+        };
+        let mut frozen = vec![None; world.teams.len()];
+        for (name, dir) in &cfg.frozen {
+            let (t, _, p) = team_model("frozen", name, dir)?;
+            if learners[t].is_some() {
+                return Err(bad(
+                    "frozen",
+                    format!("team {name:?} is frozen but also learns: list the learning teams in `teams`"),
+                ));
+            }
+            frozen[t] = Some(p);
+        }
+        for (name, dir) in &cfg.init {
+            let (t, dir, p) = team_model("init", name, dir)?;
+            let Some(l) = &mut learners[t] else {
+                return Err(bad(
+                    "init",
+                    format!("team {name:?} does not learn: nothing to initialise"),
+                ));
+            };
             for (what, ours, theirs) in [
                 ("actor", &l.actor.spec, &p.actor.spec),
                 ("critic", &l.critic.spec, &p.critic.spec),
