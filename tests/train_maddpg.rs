@@ -416,7 +416,7 @@ fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_d
         "a trained prey actor differs from a fresh one"
     );
     // a model of other widths, and an unknown team, are refused with the field named
-    let narrow = tiny_config(dir.path(), "narrow.toml", "", 1).with_file_name("narrow.toml");
+    let narrow = tiny_config(dir.path(), "narrow.toml", "", 1);
     let text = std::fs::read_to_string(&narrow)
         .unwrap()
         .replace("hidden = [32, 32]", "hidden = [16, 16]");
