@@ -23,7 +23,7 @@ for n in "${names[@]}"; do
         ev assembly "worlds/$w.toml" "${w}_random" random --steps 300
         ev assembly "worlds/$w.toml" "${w}_zero" zero --steps 300
       done ;;
-    pursuit_open|pursuit_open_body|pursuit_walled)
+    pursuit_open|pursuit_open_body|pursuit_open_turn01|pursuit_walled)
       w=worlds/$n.toml
       ev "$n" "$w" policy policy
       ev "$n" "$w" prey_random "prey=random,predator=policy"

@@ -3,7 +3,7 @@ mod common;
 
 use swarmlens::explain::arm::{sgm, Map};
 use swarmlens::explain::probe::{GhostWorld, ProbeState};
-use swarmlens::explain::voronoi::{boundary_distance, edges};
+use swarmlens::explain::voronoi::{boundary_distance, edges, steps_back_below};
 use swarmlens::task::view::Observer;
 use swarmlens::task::{Env, Scratch};
 use swarmlens::world::Arena;
@@ -211,6 +211,30 @@ fn voronoi_boundary_distance_is_the_distance_to_the_nearest_bisector() {
             && e[0][1][0].abs() < 1e-12
             && (e[0][0][1] - e[0][1][1]).abs() > 1.99
     );
+}
+
+#[test]
+fn recovery_after_the_impulse_counts_from_the_impulse_to_the_return_below_the_threshold() {
+    // the curve is below 0.07 just after the impulse at step 10, rises to a peak, and comes back at step 16
+    let mut m = vec![0.05; 30];
+    for (t, v) in [
+        (11, 0.06),
+        (12, 0.09),
+        (13, 0.12),
+        (14, 0.10),
+        (15, 0.08),
+        (16, 0.07),
+    ] {
+        m[t] = v;
+    }
+    assert_eq!(steps_back_below(&m, 10, 0.07), Some(6));
+    // never above the threshold after the impulse: back at once
+    assert_eq!(steps_back_below(&[0.05; 30], 10, 0.07), Some(0));
+    // above it and never back, or nothing after the impulse
+    let mut up = vec![0.05; 30];
+    up[11..].fill(0.2);
+    assert_eq!(steps_back_below(&up, 10, 0.07), None);
+    assert_eq!(steps_back_below(&[0.05; 11], 10, 0.07), None);
 }
 
 #[test]

@@ -347,12 +347,32 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "20",
             "--grid",
             "40",
+            "--seeds",
+            "3",
         ],
-        &["arm.png", "arm.csv", "sgm.png", "sgm.csv"],
+        &["arm.png", "arm.csv", "sgm.png", "sgm.csv", "sgm_seeds.csv"],
     );
     assert!(
         s["sgm_near_boundary"].as_f64().unwrap() > 0.0
             && s["sgm_elsewhere"].as_f64().unwrap() > 0.0
+    );
+    // the statistics over seeds: one row per seed, the first the figure's own, the mean their mean
+    let over = &s["over_seeds"];
+    assert_eq!(over["seeds"].as_u64(), Some(3));
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(dir.path().join("sgm/sgm_seeds.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[0][0], 1.0);
+    assert_eq!(rows[0][3], s["sgm_ratio"].as_f64().unwrap());
+    let mean_ratio = rows.iter().map(|r| r[3]).sum::<f64>() / 3.0;
+    assert!((over["sgm_ratio"]["mean"].as_f64().unwrap() - mean_ratio).abs() < 1e-12);
+    assert!(
+        rows.iter().any(|r| r[3] != rows[0][3]),
+        "every seed gave the same map"
     );
     let s = run(
         &[

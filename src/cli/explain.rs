@@ -2,7 +2,7 @@
 
 use crate::control::{act_all, Controller, ControllerSpec};
 use crate::error::{Error, Result};
-use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec};
+use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec, Map};
 use crate::explain::probe::ProbeState;
 use crate::explain::report::{
     draw_map as draw, in_out_stats, predators, top_cells_boundary_distance,
@@ -12,7 +12,7 @@ use crate::io::{create_dir, write_atomic};
 use crate::plot::{line_plot, LinePlot, Series};
 use crate::policy::model::Model;
 use crate::stats::mean_ci;
-use crate::task::{Env, ObsSettings};
+use crate::task::{Env, ObsSettings, Snapshot};
 use crate::world::World;
 use clap::{Args, ValueEnum};
 use rand::SeedableRng;
@@ -74,7 +74,7 @@ pub struct ExplainArgs {
     /// Seed of the run (the first one where several are run).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seeds (voronoi, critic).
+    /// Seeds (voronoi, critic; sgm: the statistics over seeds, the figure of the first).
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
     /// Team whose policy is probed (default: prey, or the only team).
@@ -329,15 +329,24 @@ fn parse_steps(s: &str) -> Result<Vec<u64>> {
         .collect()
 }
 
-fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
-    let mut s = setup(a, a.seed)?;
-    let step = *parse_steps(&a.step)?.first().unwrap_or(&80);
-    let mut ctls = controllers(a, &s, a.seed)?;
-    let prey = s.team;
-    let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); s.env.members(prey).len()];
+/// One probed snapshot: the run of `a` with `seed` to step `step`, its map, and the last 30 positions of
+/// every member of the probed team.
+struct Probed {
+    s: Setup,
+    snap: Snapshot,
+    map: Map,
+    trails: Vec<Vec<[f64; 2]>>,
+    seconds: f64,
+}
+
+fn probe_at(a: &ExplainArgs, seed: u64, step: u64) -> Result<Probed> {
+    let mut s = setup(a, seed)?;
+    let mut ctls = controllers(a, &s, seed)?;
+    let team = s.team;
+    let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); s.env.members(team).len()];
     for _ in 0..step {
         step_env(&mut s.env, &mut ctls, None)?;
-        for (k, &i) in s.env.members(prey).iter().enumerate() {
+        for (k, &i) in s.env.members(team).iter().enumerate() {
             let p = s.env.sim().positions()[i];
             if let Some(last) = trails[k].last() {
                 if (last[0] - p[0]).abs() > 0.5 || (last[1] - p[1]).abs() > 0.5 {
@@ -359,52 +368,99 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         team: s.team,
         output: channel(a, &s)?,
         state: a.state.parse::<ProbeState>()?,
-        seed: a.seed,
+        seed,
     };
     let start = std::time::Instant::now();
     let map = arm(&s.env, &snap, &policy, &spec)?;
-    let secs = start.elapsed().as_secs_f64();
-    write_atomic(a.out.join("arm.csv"), map.to_csv().as_bytes())?;
-    let t = step as f64 * s.env.sim().physics().dt;
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(Probed {
+        s,
+        snap,
+        map,
+        trails,
+        seconds,
+    })
+}
+
+/// Mean SGM within 0.03 m of the predators' Voronoi boundary and elsewhere (NaN with fewer than two
+/// predators).
+fn sgm_near_far(g: &Map, p: &Probed) -> (f64, f64) {
+    let preds = predators(&p.snap, &p.s.env);
+    let (mut near, mut far) = (Vec::new(), Vec::new());
+    if preds.len() >= 2 {
+        for (c, v) in g.centers().iter().zip(&g.values) {
+            if boundary_distance(p.s.env.sim().arena(), *c, &preds) <= 0.03 {
+                near.push(*v);
+            } else {
+                far.push(*v);
+            }
+        }
+    }
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    (mean(&near), mean(&far))
+}
+
+fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    let step = *parse_steps(&a.step)?.first().unwrap_or(&80);
+    let p = probe_at(a, a.seed, step)?;
+    write_atomic(a.out.join("arm.csv"), p.map.to_csv().as_bytes())?;
+    let t = step as f64 * p.s.env.sim().physics().dt;
     draw(
         a.out.join("arm.png"),
-        &map,
-        &snap,
-        &s.env,
+        &p.map,
+        &p.snap,
+        &p.s.env,
         &format!("ARM of {} at step {step} (t = {t:.1} s)", a.channel),
         &a.channel,
-        trails,
+        p.trails.clone(),
     )?;
-    let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "seconds": secs, "min": map.values.iter().copied().fold(f64::INFINITY, f64::min), "max": map.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
+    let values = &p.map.values;
+    let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "seconds": p.seconds, "min": values.iter().copied().fold(f64::INFINITY, f64::min), "max": values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
     if a.what == What::Sgm {
-        let g = sgm(&map);
+        let g = sgm(&p.map);
         write_atomic(a.out.join("sgm.csv"), g.to_csv().as_bytes())?;
         draw(
             a.out.join("sgm.png"),
             &g,
-            &snap,
-            &s.env,
+            &p.snap,
+            &p.s.env,
             &format!("SGM of {} at step {step} (per m)", a.channel),
             "|grad| per m",
             vec![],
         )?;
-        let preds = predators(&snap, &s.env);
-        let (mut near, mut far) = (Vec::new(), Vec::new());
-        if preds.len() >= 2 {
-            for (c, v) in g.centers().iter().zip(&g.values) {
-                if boundary_distance(s.env.sim().arena(), *c, &preds) <= 0.03 {
-                    near.push(*v);
-                } else {
-                    far.push(*v);
-                }
-            }
-        }
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        out["sgm_near_boundary"] = mean(&near).into();
-        out["sgm_elsewhere"] = mean(&far).into();
-        out["sgm_ratio"] = (mean(&near) / mean(&far)).into();
+        let (near, far) = sgm_near_far(&g, &p);
+        out["sgm_near_boundary"] = near.into();
+        out["sgm_elsewhere"] = far.into();
+        out["sgm_ratio"] = (near / far).into();
         out["band_m"] = 0.03.into();
         out["what"] = "sgm".into();
+        // the same figures on every seed of --seed .. --seed + --seeds - 1 (the map above is the first)
+        let mut rows = vec![(near, far)];
+        for k in 1..a.seeds.max(1) {
+            let q = probe_at(a, a.seed + k, step)?;
+            rows.push(sgm_near_far(&sgm(&q.map), &q));
+        }
+        let ci = |v: Vec<f64>| {
+            let (m, l, h) = mean_ci(&v);
+            serde_json::json!({"mean": m, "lo": l, "hi": h})
+        };
+        let mut csv = String::from("seed,sgm_near_boundary,sgm_elsewhere,sgm_ratio\n");
+        for (k, (n, f)) in rows.iter().enumerate() {
+            csv.push_str(&format!("{},{n},{f},{}\n", a.seed + k as u64, n / f));
+        }
+        write_atomic(a.out.join("sgm_seeds.csv"), csv.as_bytes())?;
+        out["over_seeds"] = serde_json::json!({
+            "seeds": rows.len(),
+            "sgm_near_boundary": ci(rows.iter().map(|r| r.0).collect()),
+            "sgm_elsewhere": ci(rows.iter().map(|r| r.1).collect()),
+            "sgm_ratio": ci(rows.iter().map(|r| r.0 / r.1).collect()),
+        });
     }
     Ok(out)
 }
@@ -549,7 +605,7 @@ fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     };
     let mut out = serde_json::json!({"what": "voronoi", "condition": format!("{:?}", a.condition), "ratio": a.ratio, "seeds": a.seeds, "steps": a.steps, "steady_80_120": window(80..121.min(n))});
     if a.condition == Condition::Impulse && n > 121 {
-        let back = (121..n).find(|&t| m[t] <= 0.07).map(|t| t as i64 - 120);
+        let back = crate::explain::voronoi::steps_back_below(&m, 120, 0.07);
         out["peak_after_impulse"] = m[121..]
             .iter()
             .copied()

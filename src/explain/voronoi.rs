@@ -110,3 +110,30 @@ pub fn edges(arena: Arena, predators: &[[f64; 2]]) -> Vec<[[f64; 2]; 2]> {
     }
     out
 }
+
+/// Recovery after a perturbation at step `impulse` (Fig. 5f): the number of steps from `impulse` until the
+/// mean curve `m` is back at or below `threshold` after its excursion, i.e. the first step at or after the
+/// curve's peak (over the steps after `impulse`) where `m <= threshold`. `Some(0)` when the curve never rises
+/// above `threshold` after the impulse; `None` when it does and never comes back, or when `m` has no step
+/// after `impulse`.
+pub fn steps_back_below(m: &[f64], impulse: usize, threshold: f64) -> Option<usize> {
+    let after = m.get(impulse + 1..).filter(|a| !a.is_empty())?;
+    let (peak, peak_value) =
+        after
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (i, &v)| {
+                if v > best.1 {
+                    (i, v)
+                } else {
+                    best
+                }
+            });
+    if peak_value <= threshold {
+        return Some(0);
+    }
+    after[peak..]
+        .iter()
+        .position(|&v| v <= threshold)
+        .map(|i| peak + i + 1)
+}
