@@ -10,8 +10,9 @@ For each RUN_DIR/snapshots/epNNNNN/ (from episode --first on) and the final RUN_
   disjoint from the test seeds 1000-1009): the prey's steady distance to the predators' Voronoi boundary over
   steps 80-120, its peak after the impulse and the steps it takes to be back below 0.07 m (empty: never)
   (targets: steady <= 0.07 m, back below 0.07 m within 50 steps);
-- `swarmlens explain sgm --seed SEED`: the mean spatial gradient magnitude of the a_R map within 0.03 m of
-  the boundary, elsewhere, and their ratio (target: >= 5),
+- `swarmlens explain sgm --seed SEED --seeds SEEDS`: the mean spatial gradient magnitude of the a_R map at
+  step 80 within 0.03 m of the boundary, elsewhere, and their ratio (target: >= 5), each the mean over the
+  seeds,
 
 and prints one CSV row per model (also written to --out when given). Nothing is chosen or installed: this
 is a screen for studies such as models/pursuit_open/voronoi_study/.
@@ -66,7 +67,8 @@ def main():
         for m in models:
             v = explain("voronoi", m, a.world, tmp,
                         ["--condition", "impulse", "--seed", str(a.seed), "--seeds", str(a.seeds)])
-            g = explain("sgm", m, a.world, tmp, ["--seed", str(a.seed)])
+            g = explain("sgm", m, a.world, tmp, ["--seed", str(a.seed), "--seeds", str(a.seeds)])
+            over = g["over_seeds"]
             row = {
                 "model": os.path.relpath(m, a.run),
                 "steady_f": v["steady_80_120"]["mean"],
@@ -74,9 +76,9 @@ def main():
                 "steady_f_hi": v["steady_80_120"]["hi"],
                 "peak_f": v["peak_after_impulse"],
                 "steps_back_below_0.07": "" if v["steps_back_below_0.07"] is None else v["steps_back_below_0.07"],
-                "sgm_ratio": g["sgm_ratio"],
-                "sgm_near": g["sgm_near_boundary"],
-                "sgm_elsewhere": g["sgm_elsewhere"],
+                "sgm_ratio": over["sgm_ratio"]["mean"],
+                "sgm_near": over["sgm_near_boundary"]["mean"],
+                "sgm_elsewhere": over["sgm_elsewhere"]["mean"],
             }
             rows.append(row)
             w.writerow(row)

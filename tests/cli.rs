@@ -381,14 +381,27 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "models/pursuit_open",
             "--world",
             "worlds/pursuit_open.toml",
+            "--condition",
+            "move",
             "--seeds",
             "2",
             "--steps",
-            "130",
+            "170",
         ],
         &["voronoi.png", "voronoi.csv"],
     );
     assert!(s["steady_80_120"]["mean"].as_f64().unwrap() > 0.0);
+    // condition (e): the excursion while the predators act is the largest mean of steps 100-149
+    let means: Vec<f64> = std::fs::read_to_string(dir.path().join("voronoi/voronoi.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(means.len(), 171, "steps 0..=170");
+    let peak = means[100..150].iter().copied().fold(f64::MIN, f64::max);
+    assert!((s["peak_100_150"].as_f64().unwrap() - peak).abs() < 1e-6);
+    assert!(s.get("steps_after_150_back_below_0.07").is_some());
     run(
         &[
             "critic",

@@ -613,6 +613,16 @@ fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
             .into();
         out["steps_back_below_0.07"] = back.map_or(serde_json::Value::Null, |v| v.into());
     }
+    if a.condition == Condition::Move && n > 151 {
+        // the excursion while the predators act (100 <= t < 150) and the return once they stop
+        let back = crate::explain::voronoi::steps_back_below(&m, 150, 0.07);
+        out["peak_100_150"] = m[100..150]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .into();
+        out["steps_after_150_back_below_0.07"] = back.map_or(serde_json::Value::Null, |v| v.into());
+    }
     Ok(out)
 }
 
