@@ -426,6 +426,28 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
     );
     let s = run(
         &[
+            "fig5f",
+            "--model",
+            "models/pursuit_open",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--controller-config",
+            "models/pursuit_open/baselines_tuned.toml",
+            "--seeds",
+            "2",
+            "--steps",
+            "140",
+        ],
+        &["fig5f.png", "fig5f.csv"],
+    );
+    for ctl in ["policy", "vicsek", "reynolds", "couzin"] {
+        let c = &s["controllers"][ctl];
+        assert!(c["steady_80_120"]["mean"].as_f64().unwrap() > 0.0, "{ctl}");
+        assert!(c["max_after_impulse"].as_f64().unwrap() > 0.0, "{ctl}");
+        assert!(c.get("steps_back_below_0.07").is_some(), "{ctl}");
+    }
+    let s = run(
+        &[
             "confined",
             "--model",
             "models/pursuit_walled",

@@ -408,7 +408,7 @@ fn sgm_near_far(g: &Map, p: &Probed) -> (f64, f64) {
 
 fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     let step = *parse_steps(&a.step)?.first().unwrap_or(&80);
-    let p = probe_at(a, a.seed, step)?;
+    let mut p = probe_at(a, a.seed, step)?;
     write_atomic(a.out.join("arm.csv"), p.map.to_csv().as_bytes())?;
     let t = step as f64 * p.s.env.sim().physics().dt;
     draw(
@@ -418,7 +418,7 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         &p.s.env,
         &format!("ARM of {} at step {step} (t = {t:.1} s)", a.channel),
         &a.channel,
-        p.trails.clone(),
+        std::mem::take(&mut p.trails),
     )?;
     let values = &p.map.values;
     let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "seconds": p.seconds, "min": values.iter().copied().fold(f64::INFINITY, f64::min), "max": values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
@@ -546,7 +546,8 @@ fn fig5f(a: &ExplainArgs) -> Result<serde_json::Value> {
             .map(|c| c[80..121.min(n)].iter().sum::<f64>() / (121.min(n) - 80) as f64)
             .collect();
         let (sm, sl, sh) = mean_ci(&steady);
-        out.insert(ctl.into(), serde_json::json!({"steady_80_120": {"mean": sm, "lo": sl, "hi": sh}, "max_after_impulse": m.get(121..).map(|v| v.iter().copied().fold(f64::NEG_INFINITY, f64::max))}));
+        let back = crate::explain::voronoi::steps_back_below(&m, 120, 0.07);
+        out.insert(ctl.into(), serde_json::json!({"steady_80_120": {"mean": sm, "lo": sl, "hi": sh}, "max_after_impulse": m.get(121..).map(|v| v.iter().copied().fold(f64::NEG_INFINITY, f64::max)), "steps_back_below_0.07": back}));
         plot.series.push(
             Series::new(
                 if ctl == "policy" { "RL" } else { ctl },
