@@ -7,7 +7,7 @@ use crate::explain::probe::ProbeState;
 use crate::explain::report::{
     draw_map as draw, in_out_stats, predators, top_cells_boundary_distance,
 };
-use crate::explain::voronoi::boundary_distance;
+use crate::explain::voronoi::{boundary_distance, steps_back_below};
 use crate::io::{create_dir, write_atomic};
 use crate::plot::{line_plot, LinePlot, Series};
 use crate::policy::model::Model;
@@ -546,8 +546,8 @@ fn fig5f(a: &ExplainArgs) -> Result<serde_json::Value> {
             .map(|c| c[80..121.min(n)].iter().sum::<f64>() / (121.min(n) - 80) as f64)
             .collect();
         let (sm, sl, sh) = mean_ci(&steady);
-        let back = crate::explain::voronoi::steps_back_below(&m, 120, 0.07);
-        out.insert(ctl.into(), serde_json::json!({"steady_80_120": {"mean": sm, "lo": sl, "hi": sh}, "max_after_impulse": m.get(121..).map(|v| v.iter().copied().fold(f64::NEG_INFINITY, f64::max)), "steps_back_below_0.07": back}));
+        let back = steps_back_below(&m, 120, 0.07);
+        out.insert(ctl.into(), serde_json::json!({"steady_80_120": {"mean": sm, "lo": sl, "hi": sh}, "max_after_impulse": m.get(121..).map(peak), "steps_back_below_0.07": back}));
         plot.series.push(
             Series::new(
                 if ctl == "policy" { "RL" } else { ctl },
@@ -606,25 +606,20 @@ fn voronoi_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     };
     let mut out = serde_json::json!({"what": "voronoi", "condition": format!("{:?}", a.condition), "ratio": a.ratio, "seeds": a.seeds, "steps": a.steps, "steady_80_120": window(80..121.min(n))});
     if a.condition == Condition::Impulse && n > 121 {
-        let back = crate::explain::voronoi::steps_back_below(&m, 120, 0.07);
-        out["peak_after_impulse"] = m[121..]
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max)
-            .into();
-        out["steps_back_below_0.07"] = back.map_or(serde_json::Value::Null, |v| v.into());
+        out["peak_after_impulse"] = peak(&m[121..]).into();
+        out["steps_back_below_0.07"] = steps_back_below(&m, 120, 0.07).into();
     }
     if a.condition == Condition::Move && n > 151 {
         // the excursion while the predators act (100 <= t < 150) and the return once they stop
-        let back = crate::explain::voronoi::steps_back_below(&m, 150, 0.07);
-        out["peak_100_150"] = m[100..150]
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max)
-            .into();
-        out["steps_after_150_back_below_0.07"] = back.map_or(serde_json::Value::Null, |v| v.into());
+        out["peak_100_150"] = peak(&m[100..150]).into();
+        out["steps_after_150_back_below_0.07"] = steps_back_below(&m, 150, 0.07).into();
     }
     Ok(out)
+}
+
+/// The largest value of a curve (minus infinity when empty).
+fn peak(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
 fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
