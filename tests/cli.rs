@@ -157,6 +157,21 @@ fn bad_input_is_one_line_on_stderr_and_exit_code_2_without_partial_output() {
         ],
         "telepathy",
     );
+    assert_bad_input(
+        &[
+            "explain",
+            "sgm",
+            "--model",
+            "models/pursuit_open",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--band",
+            "0",
+            "--out",
+            o,
+        ],
+        "band",
+    );
     assert_bad_input(&["robot", "tests/data/nope.urdf"], "nope.urdf");
     assert_bad_input(&["bench", "--what", "nothing"], "nothing");
     assert!(!out.join("trajectory.csv").exists() && !out.join("summary.json").exists());
@@ -350,7 +365,15 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "--seeds",
             "3",
         ],
-        &["arm.png", "arm.csv", "sgm.png", "sgm.csv", "sgm_seeds.csv"],
+        &[
+            "arm.png",
+            "arm.csv",
+            "sgm.png",
+            "sgm.csv",
+            "sgm_seeds.csv",
+            "sgm_profile.csv",
+            "sgm_profile.png",
+        ],
     );
     assert!(
         s["sgm_near_boundary"].as_f64().unwrap() > 0.0
@@ -374,6 +397,35 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         rows.iter().any(|r| r[3] != rows[0][3]),
         "every seed gave the same map"
     );
+    // the profile: 30 bins of 0.01 m from the boundary, each the mean over the seeds whose map has a cell
+    // there; the summary lists the bins that have one
+    let profile: Vec<Vec<f64>> = std::fs::read_to_string(dir.path().join("sgm/sgm_profile.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(profile.len(), 30);
+    for (b, r) in profile.iter().enumerate() {
+        assert!((r[0] - 0.01 * b as f64).abs() < 1e-9 && (r[1] - r[0] - 0.01).abs() < 1e-9);
+        assert!(
+            r[5] <= 3.0 && (r[5] == 0.0 || r[2] >= 0.0),
+            "bin {b}: {r:?}"
+        );
+    }
+    let filled: Vec<f64> = profile
+        .iter()
+        .filter(|r| r[5] > 0.0)
+        .map(|r| r[2])
+        .collect();
+    let listed: Vec<f64> = s["profile"]["mean"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(filled.len() > 10);
+    assert_eq!(filled, listed);
     let s = run(
         &[
             "voronoi",

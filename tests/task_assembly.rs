@@ -27,6 +27,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         shaping_gamma: 0.99,
         spacing_shaping: 0.0,
         spacing_cost: 0.0,
+        team_reward: 0.0,
     }
 }
 
@@ -402,4 +403,55 @@ fn a_spacing_cost_charges_every_step_spent_inside_r_avoid() {
             assert!((*r as f64 + 0.3).abs() < 1e-6, "step {step}: reward {r}");
         }
     }
+}
+
+/// Robot `a` at rest at a cell centre in the middle of the square (rewarded), robot `b` far outside it
+/// (not rewarded): the world's TOML text.
+fn one_in_one_out(extra: &str) -> String {
+    format!(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 2.0
+        [[population]]
+        name = "a"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = {{ kind = "uniform", min = [0.05, 0.05], max = [0.05, 0.05] }}
+        [[population]]
+        name = "b"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = {{ kind = "uniform", min = [1.5, 0.0], max = [1.5, 0.0] }}
+        [task]
+        kind = "assembly"
+        shape = "data/shapes/square.toml"
+        r_avoid = 0.2
+        {extra}
+        "#
+    )
+}
+
+#[test]
+fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() {
+    for (w, want) in [(0.0, [1.0, 0.0]), (0.5, [0.75, 0.25]), (1.0, [0.5, 0.5])] {
+        let world = common::world(&one_in_one_out(&format!("team_reward = {w}")));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        let rewards = env.step(&[&[0.0; 4]]).unwrap().rewards;
+        for (r, want) in rewards[0].iter().zip(want) {
+            assert!(
+                (*r as f64 - want).abs() < 1e-6,
+                "team_reward {w}: {:?}",
+                rewards[0]
+            );
+        }
+    }
+    let text = one_in_one_out("team_reward = 1.5");
+    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
+        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
+    assert!(bad.is_err_and(|e| e.to_string().contains("team_reward")));
 }

@@ -89,6 +89,10 @@ pub struct ExplainArgs {
     /// The probe's own state: nearest, mean or fixed.
     #[arg(long, default_value = "nearest")]
     pub state: String,
+    /// sgm: half-width in m of the band around the predators' Voronoi boundary whose mean SGM is compared
+    /// with the mean elsewhere (0.03: the issue's).
+    #[arg(long, default_value_t = 0.03)]
+    pub band: f64,
     /// Controllers of the run (as in `sim`).
     #[arg(long, default_value = "policy")]
     pub controller: String,
@@ -299,6 +303,14 @@ fn channel(a: &ExplainArgs, s: &Setup) -> Result<ArmOutput> {
 
 /// Run `swarmlens explain`.
 pub fn run(a: &ExplainArgs) -> Result<()> {
+    if !(a.band.is_finite() && a.band > 0.0) {
+        return Err(Error::input(
+            "--band",
+            "command line",
+            "band",
+            format!("must be finite and > 0, got {}", a.band),
+        ));
+    }
     create_dir(&a.out)?;
     let summary = match a.what {
         What::Arm | What::Sgm => arm_figure(a)?,
@@ -382,17 +394,28 @@ fn probe_at(a: &ExplainArgs, seed: u64, step: u64) -> Result<Probed> {
     })
 }
 
-/// Mean SGM within 0.03 m of the predators' Voronoi boundary and elsewhere (NaN with fewer than two
-/// predators).
-fn sgm_near_far(g: &Map, p: &Probed) -> (f64, f64) {
+/// Width in m of the distance bins of the SGM profile, and their number (0 to 0.3 m from the boundary).
+const PROFILE_BIN: f64 = 0.01;
+const PROFILE_BINS: usize = 30;
+
+/// The SGM map's mean within `band` m of the predators' Voronoi boundary and elsewhere (NaN with fewer
+/// than two predators), and its mean per 0.01 m bin of distance from the boundary (NaN where a bin holds
+/// no cell).
+fn sgm_near_far(g: &Map, p: &Probed, band: f64) -> (f64, f64, Vec<f64>) {
     let preds = predators(&p.snap, &p.s.env);
     let (mut near, mut far) = (Vec::new(), Vec::new());
+    let mut bins = vec![(0.0, 0usize); PROFILE_BINS];
     if preds.len() >= 2 {
         for (c, v) in g.centers().iter().zip(&g.values) {
-            if boundary_distance(p.s.env.sim().arena(), *c, &preds) <= 0.03 {
+            let d = boundary_distance(p.s.env.sim().arena(), *c, &preds);
+            if d <= band {
                 near.push(*v);
             } else {
                 far.push(*v);
+            }
+            if let Some(b) = bins.get_mut((d / PROFILE_BIN) as usize) {
+                b.0 += *v;
+                b.1 += 1;
             }
         }
     }
@@ -403,7 +426,63 @@ fn sgm_near_far(g: &Map, p: &Probed) -> (f64, f64) {
             v.iter().sum::<f64>() / v.len() as f64
         }
     };
-    (mean(&near), mean(&far))
+    let profile = bins
+        .iter()
+        .map(|&(s, n)| if n == 0 { f64::NAN } else { s / n as f64 })
+        .collect();
+    (mean(&near), mean(&far), profile)
+}
+
+/// `sgm_profile.csv` and `sgm_profile.png`: the mean SGM per bin of distance from the Voronoi boundary,
+/// with its 95% interval over the seeds (one profile per seed); returns the JSON summary.
+fn sgm_profile(a: &ExplainArgs, profiles: &[Vec<f64>]) -> Result<serde_json::Value> {
+    let mut csv = String::from("distance_lo_m,distance_hi_m,mean,lo,hi,seeds\n");
+    let (mut x, mut m, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for b in 0..PROFILE_BINS {
+        let v: Vec<f64> = profiles
+            .iter()
+            .map(|p| p[b])
+            .filter(|v| v.is_finite())
+            .collect();
+        let (mean, l, h) = mean_ci(&v);
+        let d0 = b as f64 * PROFILE_BIN;
+        csv.push_str(&format!(
+            "{d0},{},{mean},{l},{h},{}\n",
+            d0 + PROFILE_BIN,
+            v.len()
+        ));
+        if !v.is_empty() {
+            x.push(d0 + PROFILE_BIN / 2.0);
+            m.push(mean);
+            lo.push(if l.is_finite() { l } else { mean });
+            hi.push(if h.is_finite() { h } else { mean });
+        }
+    }
+    write_atomic(a.out.join("sgm_profile.csv"), csv.as_bytes())?;
+    let mut plot = LinePlot::new(
+        format!(
+            "SGM of {} by distance from the predators' Voronoi boundary, step {}, probe state {}",
+            a.channel,
+            parse_steps(&a.step)?.first().unwrap_or(&80),
+            a.state
+        ),
+        "distance from the boundary (m), bins of 0.01 m",
+        "mean |grad| per m",
+    );
+    plot.series.push(
+        Series::new(
+            format!("mean over {} seeds, 95% band", profiles.len()),
+            x.clone(),
+            m.clone(),
+        )
+        .with_band(lo, hi),
+    );
+    line_plot(a.out.join("sgm_profile.png"), &plot)?;
+    Ok(serde_json::json!({
+        "bin_m": PROFILE_BIN,
+        "distance_m": x,
+        "mean": m,
+    }))
 }
 
 fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
@@ -434,18 +513,22 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
             "|grad| per m",
             vec![],
         )?;
-        let (near, far) = sgm_near_far(&g, &p);
+        let (near, far, profile) = sgm_near_far(&g, &p, a.band);
         out["sgm_near_boundary"] = near.into();
         out["sgm_elsewhere"] = far.into();
         out["sgm_ratio"] = (near / far).into();
-        out["band_m"] = 0.03.into();
+        out["band_m"] = a.band.into();
         out["what"] = "sgm".into();
         // the same figures on every seed of --seed .. --seed + --seeds - 1 (the map above is the first)
         let mut rows = vec![(near, far)];
+        let mut profiles = vec![profile];
         for k in 1..a.seeds.max(1) {
             let q = probe_at(a, a.seed + k, step)?;
-            rows.push(sgm_near_far(&sgm(&q.map), &q));
+            let (n, f, prof) = sgm_near_far(&sgm(&q.map), &q, a.band);
+            rows.push((n, f));
+            profiles.push(prof);
         }
+        out["profile"] = sgm_profile(a, &profiles)?;
         let ci = |v: Vec<f64>| {
             let (m, l, h) = mean_ci(&v);
             serde_json::json!({"mean": m, "lo": l, "hi": h})

@@ -108,6 +108,12 @@ pub struct AssemblySpec {
     /// spends closer than r_avoid to a neighbour, inside the shape or not. 0 (the default): none.
     #[serde(default)]
     pub spacing_cost: f64,
+    /// Share `w` in [0, 1] of the paper's 0/1 reward replaced by its mean over the team:
+    /// `r_i = (1 - w) r_i + w mean_j r_j`, before any shaping or cost is added. 0 (the default): the
+    /// paper's individual reward; 1: every robot earns the fraction of robots that meet the three
+    /// conditions, so a robot that crowds another loses its reward as much as the other does.
+    #[serde(default)]
+    pub team_reward: f64,
 }
 
 fn default_shaping_gamma() -> f64 {
@@ -184,6 +190,12 @@ impl Assembly {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
             }
+        }
+        if !(spec.team_reward.is_finite() && (0.0..=1.0).contains(&spec.team_reward)) {
+            return Err(bad(
+                "team_reward",
+                format!("must be in [0, 1], got {}", spec.team_reward),
+            ));
         }
         if let Some(r) = spec.r_avoid {
             if !(r.is_finite() && r > 0.0) {

@@ -524,18 +524,27 @@ impl Env {
             Task::Pursuit(p) => p.rewards(&self.teams, &self.actions, &contacts, &mut self.rewards),
             Task::Assembly(a) => {
                 let view = live_view(&self.sim, &self.teams);
-                for (i, (r, (phi, old))) in self
-                    .rewards
-                    .iter_mut()
-                    .zip(self.potentials.iter().zip(&self.prev_potentials))
-                    .enumerate()
-                {
+                for (i, r) in self.rewards.iter_mut().enumerate() {
                     *r = a.reward(
                         &view,
                         &view.observer(i),
                         a.occupied(),
                         &mut self.scratch.asm,
                     );
+                }
+                let w = a.spec.team_reward;
+                if w != 0.0 && !self.rewards.is_empty() {
+                    let mean = self.rewards.iter().sum::<f64>() / self.rewards.len() as f64;
+                    for r in self.rewards.iter_mut() {
+                        *r = (1.0 - w) * *r + w * mean;
+                    }
+                }
+                for (i, (r, (phi, old))) in self
+                    .rewards
+                    .iter_mut()
+                    .zip(self.potentials.iter().zip(&self.prev_potentials))
+                    .enumerate()
+                {
                     if a.shaped() {
                         *r += a.spec.shaping_gamma * phi - old;
                     }

@@ -666,10 +666,19 @@ impl Trainer {
             }
             _ => serde_json::Value::Null,
         };
+        let team_reward = match &self.world.spec.task {
+            Some(crate::task::TaskSpec::Assembly(a)) if a.team_reward != 0.0 => {
+                serde_json::json!({"kind": "team share of the 0/1 reward",
+                    "reward": "(1 - team_reward) * own + team_reward * mean over the team",
+                    "team_reward": a.team_reward})
+            }
+            _ => serde_json::Value::Null,
+        };
         let model = serde_json::json!({
             "format": "swarmlens-model-1",
             "reward_shaping": shaping,
             "reward_cost": cost,
+            "reward_team": team_reward,
             "task": env.task().name(),
             "world": self.world.file.display().to_string(),
             "world_hash": self.world.hash,
