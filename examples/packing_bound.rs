@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release --example packing_bound [-- WORLD.toml ...]` (default: the star, the letter B and
 //! the hexagon worlds) prints, per world, the coverage of the best hexagonal lattice of spacing r_avoid and
-//! of the placement improved by random moves, and how many robots are inside.
+//! of the placement improved by random moves, and how many robots are inside; then the coverage of random
+//! sequential drops at the same spacing (no order), the mean over 20 seeds with its 95% interval.
 use swarmlens::task::{packing, Env, Task};
 
 fn main() -> std::process::ExitCode {
@@ -43,6 +44,17 @@ fn main() -> std::process::ExitCode {
                 "{w}: {n} robots, {} cells, r_avoid {r} m, occupancy radius {} m: best hexagonal lattice covers {lattice:.3}, improved placement {improved:.3} ({inside} robots inside), no pair closer than r_avoid",
                 a.shape().len(),
                 a.occupancy_radius()
+            );
+            // the disordered counterpart: random sequential drops at r_avoid, 20 seeds
+            let drops: Vec<_> = (1..=20)
+                .map(|s| packing::random_sequential(a, n, 10_000, s))
+                .collect();
+            let cov: Vec<f64> = drops.iter().map(|d| d.coverage).collect();
+            let placed: Vec<f64> = drops.iter().map(|d| d.positions.len() as f64).collect();
+            let (c, cl, ch) = swarmlens::stats::mean_ci(&cov);
+            let (k, kl, kh) = swarmlens::stats::mean_ci(&placed);
+            println!(
+                "{w}: random sequential drops at r_avoid (up to {n} robots, 20 seeds): coverage {c:.3} [{cl:.3}, {ch:.3}], {k:.1} [{kl:.1}, {kh:.1}] robots placed before the shape jams"
             );
             Ok(())
         };

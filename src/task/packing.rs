@@ -5,6 +5,11 @@
 //! that add the most uncovered cells), then seeded random moves of one robot that keep every pair at least
 //! r_avoid apart and never lower the coverage. The placement exists, so its coverage is a lower bound on
 //! the ceiling. `cargo run --release --example packing_bound` prints it for the shipped shapes.
+//!
+//! [`random_sequential`] is the disordered counterpart: robots dropped one by one at uniform random points
+//! of the shape, each at least r_avoid from those already there (random sequential adsorption), until all
+//! are placed or no free point is found. It shows how much of the ceiling a swarm reaches that spaces itself
+//! correctly but without the order of a lattice.
 use crate::task::assembly::Assembly;
 use rand::{Rng, SeedableRng};
 
@@ -17,6 +22,49 @@ pub struct Packing {
     pub lattice_coverage: f64,
     /// The fraction covered after the random moves (at least `lattice_coverage`).
     pub coverage: f64,
+}
+
+/// A disordered placement with no pair closer than r_avoid ([`random_sequential`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sequential {
+    /// The robots placed, in the order they were dropped (at most `n`).
+    pub positions: Vec<[f64; 2]>,
+    /// The fraction of the shape's cells they cover.
+    pub coverage: f64,
+}
+
+/// Drop up to `n` robots at uniform random points of `a`'s shape (a random cell, a uniform point in its
+/// square), each kept only if it is at least `a.r_avoid()` from every robot already placed; stop after
+/// `tries` failed drops in a row (the shape is jammed) or at `n` robots.
+pub fn random_sequential(a: &Assembly, n: usize, tries: usize, seed: u64) -> Sequential {
+    let r = a.r_avoid();
+    let cells = a.shape().cells();
+    let half = a.shape().l_cell() / 2.0;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut positions: Vec<[f64; 2]> = Vec::with_capacity(n);
+    let mut failed = 0;
+    while positions.len() < n && failed < tries && !cells.is_empty() {
+        let c = cells[rng.random_range(0..cells.len())];
+        let q = [
+            c[0] + rng.random_range(-half..half),
+            c[1] + rng.random_range(-half..half),
+        ];
+        if positions
+            .iter()
+            .all(|p| (p[0] - q[0]).hypot(p[1] - q[1]) >= r)
+        {
+            positions.push(q);
+            failed = 0;
+        } else {
+            failed += 1;
+        }
+    }
+    let count = counts(a, &positions);
+    let coverage = count.iter().filter(|&&c| c > 0).count() as f64 / count.len().max(1) as f64;
+    Sequential {
+        positions,
+        coverage,
+    }
 }
 
 /// Place `n` robots on `a`'s shape with no pair closer than `a.r_avoid()`, covering as many cells as the
