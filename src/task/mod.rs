@@ -533,10 +533,12 @@ impl Env {
                     );
                 }
                 let w = a.spec.team_reward;
-                if w != 0.0 && !self.rewards.is_empty() {
-                    let mean = self.rewards.iter().sum::<f64>() / self.rewards.len() as f64;
-                    for r in self.rewards.iter_mut() {
-                        *r = (1.0 - w) * *r + w * mean;
+                if w != 0.0 {
+                    for m in self.members.iter().filter(|m| !m.is_empty()) {
+                        let mean = m.iter().map(|&i| self.rewards[i]).sum::<f64>() / m.len() as f64;
+                        for &i in m {
+                            self.rewards[i] = (1.0 - w) * self.rewards[i] + w * mean;
+                        }
                     }
                 }
                 for (i, (r, (phi, old))) in self
