@@ -11,7 +11,10 @@ scripts/evaluate_models.sh reports, so the selection does not see the test episo
 issue's behaviour targets for the model:
 
 - assembly: star and letter B (training shapes; the left-out hexagon is never looked at): targets coverage
-  >= 0.8 and reward collisions < 0.05 per robot-step on each; tie-break: mean coverage.
+  >= 0.8 and reward collisions < 0.05 per robot-step on each (issue 4), and the star's critic
+  (`swarmlens explain critic`, the first 10 validation seeds, issue 5) with its in-shape mean above the
+  out-shape mean at every step and the top-10% cells' distance from the boundary lower at the last step than
+  at the first; tie-break: mean coverage.
 - pursuit_open (and pursuit_open_body): final polarisation >= 0.7 and nearest-prey distance <= 0.75 of its start with predators;
   polarisation >= 0.7 and nearest-prey distance within 10% of step 50 without; tie-break: the sum of the
   two polarisations.
@@ -62,6 +65,19 @@ def score(name, model, episodes, seed, tmp):
             row[f"{w}_reward_collisions"] = col
             met += (cov >= 0.8) + (col < 0.05)
             tie += cov
+        # issue 5's critic targets on the star: in-shape mean above out-shape at every step, and the top-10%
+        # cells' distance from the boundary falling (first step against last)
+        out = os.path.join(tmp, "critic")
+        subprocess.run([BIN, "explain", "critic", "--model", model,
+                        "--world", os.path.join(ROOT, "worlds/star_assembly.toml"), "--seed", str(seed),
+                        "--seeds", str(min(episodes, 10)), "--out", out], check=True, stdout=subprocess.DEVNULL)
+        with open(os.path.join(out, "summary.json")) as f:
+            c = json.load(f)
+        row["critic_in_above_out"] = float(c["in_shape_mean_above_out_shape_at_every_step"])
+        row["critic_top10_distance_first"] = c["top10_cells_boundary_distance_first_m"]
+        row["critic_top10_distance_last"] = c["top10_cells_boundary_distance_last_m"]
+        met += (row["critic_in_above_out"] == 1.0) + (
+            row["critic_top10_distance_last"] < row["critic_top10_distance_first"])
         return met, tie, row
     world = f"worlds/{name}.toml"
     full = evaluate(model, world, episodes, seed, [], tmp)

@@ -258,12 +258,13 @@ fn sgm_of_a_linear_map_is_its_slope_per_metre() {
 
 #[test]
 fn a_critic_arm_adds_back_the_shaping_potential_its_critic_was_trained_with() {
-    // the shipped assembly model's card with a spacing weight added: the critic map then differs from the
-    // plain one by -weight * (neighbours' intrusion inside r_avoid) at every cell, and nowhere else
+    // the base assembly snapshot's card (trained with the shaping term) with a spacing weight added: the
+    // critic map then differs from the plain one by -weight * (neighbours' intrusion inside r_avoid) at
+    // every cell, and nowhere else
     use swarmlens::explain::arm::{arm, ArmOutput, ArmSpec};
     let root = common::root();
     let dir = common::tempdir();
-    let src = root.join("models/assembly");
+    let src = root.join("models/assembly/base");
     for f in ["model.json", "actor.safetensors", "critic.safetensors"] {
         std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
     }
