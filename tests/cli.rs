@@ -3,6 +3,16 @@ mod common;
 
 use common::swarmlens;
 
+/// The rows of a numeric CSV file, header skipped.
+fn numeric_csv(path: &std::path::Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
 #[test]
 fn robot_prints_the_derived_spec_as_json() {
     let out = swarmlens(&["robot", "robots/prey.urdf"]);
@@ -382,12 +392,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
     // the statistics over seeds: one row per seed, the first the figure's own, the mean their mean
     let over = &s["over_seeds"];
     assert_eq!(over["seeds"].as_u64(), Some(3));
-    let rows: Vec<Vec<f64>> = std::fs::read_to_string(dir.path().join("sgm/sgm_seeds.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let rows = numeric_csv(&dir.path().join("sgm/sgm_seeds.csv"));
     assert_eq!(rows.len(), 3);
     assert_eq!(rows[0][0], 1.0);
     assert_eq!(rows[0][3], s["sgm_ratio"].as_f64().unwrap());
@@ -399,12 +404,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
     );
     // the profile: 30 bins of 0.01 m from the boundary, each the mean over the seeds whose map has a cell
     // there; the summary lists the bins that have one
-    let profile: Vec<Vec<f64>> = std::fs::read_to_string(dir.path().join("sgm/sgm_profile.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let profile = numeric_csv(&dir.path().join("sgm/sgm_profile.csv"));
     assert_eq!(profile.len(), 30);
     for (b, r) in profile.iter().enumerate() {
         assert!((r[0] - 0.01 * b as f64).abs() < 1e-9 && (r[1] - r[0] - 0.01).abs() < 1e-9);

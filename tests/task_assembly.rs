@@ -331,35 +331,44 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
     }
 }
 
-/// Two robots at rest 0.1 m apart, far outside a small square shape (no sparse reward), r_avoid 0.2, with
+/// The TOML text of a world with two robots at rest at `a` and `b`, the small square shape, r_avoid 0.2, and
 /// the task settings `extra`.
-fn two_close_robots(extra: &str) -> swarmlens::world::World {
-    common::world(&format!(
+fn two_robots(a: [f64; 2], b: [f64; 2], extra: &str) -> String {
+    let population = |name: &str, p: [f64; 2]| {
+        format!(
+            r#"
+        [[population]]
+        name = "{name}"
+        team = "robot"
+        robot = "../robots/omni_disc.urdf"
+        count = 1
+        heading = 0.0
+        spawn = {{ kind = "uniform", min = [{x}, {y}], max = [{x}, {y}] }}"#,
+            x = p[0],
+            y = p[1]
+        )
+    };
+    format!(
         r#"
         [arena]
         kind = "walled"
         half_width = 2.0
-        [[population]]
-        name = "a"
-        team = "robot"
-        robot = "../robots/omni_disc.urdf"
-        count = 1
-        heading = 0.0
-        spawn = {{ kind = "uniform", min = [1.5, -0.05], max = [1.5, -0.05] }}
-        [[population]]
-        name = "b"
-        team = "robot"
-        robot = "../robots/omni_disc.urdf"
-        count = 1
-        heading = 0.0
-        spawn = {{ kind = "uniform", min = [1.5, 0.05], max = [1.5, 0.05] }}
+        {}
+        {}
         [task]
         kind = "assembly"
         shape = "data/shapes/square.toml"
         r_avoid = 0.2
         {extra}
-        "#
-    ))
+        "#,
+        population("a", a),
+        population("b", b)
+    )
+}
+
+/// Two robots at rest 0.1 m apart, far outside the square (no sparse reward), with the task settings `extra`.
+fn two_close_robots(extra: &str) -> swarmlens::world::World {
+    common::world(&two_robots([1.5, -0.05], [1.5, 0.05], extra))
 }
 
 #[test]
@@ -408,32 +417,7 @@ fn a_spacing_cost_charges_every_step_spent_inside_r_avoid() {
 /// Robot `a` at rest at a cell centre in the middle of the square (rewarded), robot `b` far outside it
 /// (not rewarded): the world's TOML text.
 fn one_in_one_out(extra: &str) -> String {
-    format!(
-        r#"
-        [arena]
-        kind = "walled"
-        half_width = 2.0
-        [[population]]
-        name = "a"
-        team = "robot"
-        robot = "../robots/omni_disc.urdf"
-        count = 1
-        heading = 0.0
-        spawn = {{ kind = "uniform", min = [0.05, 0.05], max = [0.05, 0.05] }}
-        [[population]]
-        name = "b"
-        team = "robot"
-        robot = "../robots/omni_disc.urdf"
-        count = 1
-        heading = 0.0
-        spawn = {{ kind = "uniform", min = [1.5, 0.0], max = [1.5, 0.0] }}
-        [task]
-        kind = "assembly"
-        shape = "data/shapes/square.toml"
-        r_avoid = 0.2
-        {extra}
-        "#
-    )
+    two_robots([0.05, 0.05], [1.5, 0.0], extra)
 }
 
 #[test]
