@@ -434,8 +434,8 @@ fn sgm_near_far(g: &Map, p: &Probed, band: f64) -> (f64, f64, Vec<f64>) {
 }
 
 /// `sgm_profile.csv` and `sgm_profile.png`: the mean SGM per bin of distance from the Voronoi boundary,
-/// with its 95% interval over the seeds (one profile per seed); returns the JSON summary.
-fn sgm_profile(a: &ExplainArgs, profiles: &[Vec<f64>]) -> Result<serde_json::Value> {
+/// at `step`, with its 95% interval over the seeds (one profile per seed); returns the JSON summary.
+fn sgm_profile(a: &ExplainArgs, step: u64, profiles: &[Vec<f64>]) -> Result<serde_json::Value> {
     let mut csv = String::from("distance_lo_m,distance_hi_m,mean,lo,hi,seeds\n");
     let (mut x, mut m, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for b in 0..PROFILE_BINS {
@@ -462,9 +462,7 @@ fn sgm_profile(a: &ExplainArgs, profiles: &[Vec<f64>]) -> Result<serde_json::Val
     let mut plot = LinePlot::new(
         format!(
             "SGM of {} by distance from the predators' Voronoi boundary, step {}, probe state {}",
-            a.channel,
-            parse_steps(&a.step)?.first().unwrap_or(&80),
-            a.state
+            a.channel, step, a.state
         ),
         "distance from the boundary (m), bins of 0.01 m",
         "mean |grad| per m",
@@ -528,7 +526,7 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
             rows.push((n, f));
             profiles.push(prof);
         }
-        out["profile"] = sgm_profile(a, &profiles)?;
+        out["profile"] = sgm_profile(a, step, &profiles)?;
         let ci = |v: Vec<f64>| {
             let (m, l, h) = mean_ci(&v);
             serde_json::json!({"mean": m, "lo": l, "hi": h})
