@@ -22,6 +22,10 @@ for n in "${names[@]}"; do
         ev assembly "worlds/$w.toml" "${w}_policy" policy --steps 300
         ev assembly "worlds/$w.toml" "${w}_random" random --steps 300
         ev assembly "worlds/$w.toml" "${w}_zero" zero --steps 300
+        # the mean-shift rule (Sun et al. 2023): its defaults, and the gains tuned for spacing
+        ev assembly "worlds/$w.toml" "${w}_meanshift" meanshift --steps 300
+        ev assembly "worlds/$w.toml" "${w}_meanshift_spaced" meanshift --steps 300 \
+          --controller-config models/assembly/meanshift_spaced.toml
       done ;;
     pursuit_open|pursuit_open_body|pursuit_open_turn01|pursuit_open_turn0|pursuit_walled)
       w=worlds/$n.toml

@@ -43,6 +43,7 @@
 pub mod bench;
 pub mod couzin;
 pub mod kinematic;
+pub mod meanshift;
 pub mod neighbours;
 pub mod reynolds;
 pub mod tune;
@@ -250,6 +251,8 @@ pub struct BaselineConfig {
     pub reynolds: reynolds::ReynoldsParams,
     /// Couzin's parameters.
     pub couzin: couzin::CouzinParams,
+    /// The mean-shift assembly controller's parameters (assembly worlds; [`meanshift`]).
+    pub meanshift: meanshift::MeanShiftParams,
 }
 
 impl BaselineConfig {
@@ -271,7 +274,8 @@ impl BaselineConfig {
     pub fn validate(&self, file: &Path) -> Result<()> {
         self.vicsek.validate(file)?;
         self.reynolds.validate(file)?;
-        self.couzin.validate(file)
+        self.couzin.validate(file)?;
+        self.meanshift.validate(file)
     }
 
     /// The flee term of baseline `b`.
@@ -341,14 +345,18 @@ impl BaselineConfig {
     }
 }
 
-/// A controller by baseline name (`vicsek`, `reynolds`, `couzin`) with parameters from `cfg` (defaults when
-/// `None`); `None` when the name is not a baseline's.
+/// A controller by baseline name (`vicsek`, `reynolds`, `couzin`, and `meanshift` for assembly worlds) with
+/// parameters from `cfg` (defaults when `None`); `None` when the name is not a baseline's.
 pub fn controller_by_name(
     name: &str,
     team: usize,
     seed: u64,
     cfg: Option<&BaselineConfig>,
 ) -> Option<Box<dyn Controller>> {
+    if name == "meanshift" {
+        let p = cfg.map(|c| c.meanshift).unwrap_or_default();
+        return Some(Box::new(meanshift::MeanShift::new(p)));
+    }
     let b = Baseline::from_name(name)?;
     let c = match cfg {
         Some(c) => c.controller(b, team, seed),

@@ -1,0 +1,189 @@
+//! Mean-shift shape assembly: the rule-based controller of G. Sun, R. Zhou, Z. Ma, Y. Li, R. Groß, Z.
+//! Chen, S. Zhao, "Mean-shift exploration in shape assembly of robot swarms", Nature Communications 14, 3476
+//! (2023), whose mean-shift condition the assembly reward reuses (PAPER-SPEC, reward condition 3).
+//!
+//! Each robot of an assembly world sets a desired velocity from three terms, all from what the task lets
+//! it sense:
+//! - entering: `enter * (g* - p)` while outside the shape, `g*` the nearest cell centre (the observation's
+//!   target cell);
+//! - exploring: `explore * m`, `m = sum_k rho_k (g_k - p) / sum_k rho_k`, the mean-shift vector over the
+//!   unoccupied cells `g_k` within `r_sense` (those of the observation and of the reward, kernel
+//!   `rho_k = 0.5 (1 + cos(pi d_k / r_sense))`), which moves the robot to the centroid of the free space
+//!   around it;
+//! - interacting: `avoid * sum_j (R - d_ij) u_ji` over the team's robots closer than
+//!   `R = spacing * r_avoid`, a linear spring pushing them apart (the reward's condition 2 is
+//!   `d_ij >= r_avoid`), with `u_ji` the unit vector from `j` to `i`.
+//!
+//! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
+//! allows (a holonomic drive: `f = drag v* + m (v* - v) / dt`, each component clipped to the box), as the
+//! paper's velocity-controlled robots. Sun et al. add a velocity-consensus term for their second-order
+//! robots; here the one-step velocity control damps instead. The controller is deterministic: no noise.
+
+use super::{check, check_range, top_speed};
+use crate::control::Controller;
+use crate::error::{Error, Result};
+use crate::robot::Drive;
+use crate::task::{Env, Task};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The `[meanshift]` table of a `--controller-config` file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeanShiftParams {
+    /// Gain (1/s) toward the nearest cell centre while outside the shape. Default 2.
+    pub enter: f64,
+    /// Gain (1/s) on the mean-shift vector. Default 2.
+    pub explore: f64,
+    /// Gain (1/s) of the spring between robots closer than `spacing * r_avoid`. Default 4.
+    pub avoid: f64,
+    /// Range of the spring as a multiple of the task's r_avoid, in (0, 2]. Default 1 (the reward's spacing).
+    pub spacing: f64,
+    /// Cap on the desired speed as a fraction of the robot's top speed, in (0, 1]. Default 0.5.
+    pub speed: f64,
+}
+
+impl Default for MeanShiftParams {
+    fn default() -> Self {
+        MeanShiftParams {
+            enter: 2.0,
+            explore: 2.0,
+            avoid: 4.0,
+            spacing: 1.0,
+            speed: 0.5,
+        }
+    }
+}
+
+impl MeanShiftParams {
+    /// Check every value; errors name `file`, `[meanshift]` and the key.
+    pub fn validate(&self, file: &Path) -> Result<()> {
+        let t = "meanshift";
+        check(file, t, "enter", self.enter, 0.0, true)?;
+        check(file, t, "explore", self.explore, 0.0, true)?;
+        check(file, t, "avoid", self.avoid, 0.0, true)?;
+        check(file, t, "spacing", self.spacing, 0.0, false)?;
+        check_range(file, t, "spacing", self.spacing, 0.0, 2.0)?;
+        check(file, t, "speed", self.speed, 0.0, false)?;
+        check_range(file, t, "speed", self.speed, 0.0, 1.0)
+    }
+}
+
+/// The mean-shift controller of one team of an assembly world of holonomic robots.
+#[derive(Debug, Clone)]
+pub struct MeanShift {
+    params: MeanShiftParams,
+    free: Vec<(f64, usize)>,
+}
+
+impl MeanShift {
+    /// A controller with `params`.
+    pub fn new(params: MeanShiftParams) -> Self {
+        MeanShift {
+            params,
+            free: Vec::new(),
+        }
+    }
+
+    /// The desired velocity (m/s, before the speed cap) of a robot at `p`, with the team's positions
+    /// `team` (the robot itself among them, skipped by distance), in `task`'s current occupancy.
+    pub fn desired(
+        &mut self,
+        task: &crate::task::assembly::Assembly,
+        p: [f64; 2],
+        team: &[[f64; 2]],
+    ) -> [f64; 2] {
+        let prm = self.params;
+        let shape = task.shape();
+        let mut v = [0.0; 2];
+        if !shape.is_inside(p) {
+            let (k, _) = shape.nearest_cell(p);
+            if let Some(g) = shape.cells().get(k) {
+                v[0] += prm.enter * (g[0] - p[0]);
+                v[1] += prm.enter * (g[1] - p[1]);
+            }
+        }
+        let r_sense = task.spec.r_sense;
+        let r_occ = task.occupancy_radius();
+        let occupied = task.occupied();
+        self.free.clear();
+        let free = &mut self.free;
+        shape.for_each_cell_within(p, r_sense, |c, d| {
+            if !occupied[c] && d > r_occ {
+                free.push((d, c));
+            }
+        });
+        // a fixed summation order, so that the result does not depend on the bucket grid's
+        self.free
+            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+        for &(d, c) in &self.free {
+            let rho = 0.5 * (1.0 + (std::f64::consts::PI * d / r_sense).cos());
+            let g = shape.cells()[c];
+            sx += rho * (g[0] - p[0]);
+            sy += rho * (g[1] - p[1]);
+            sw += rho;
+        }
+        if sw > 0.0 {
+            v[0] += prm.explore * sx / sw;
+            v[1] += prm.explore * sy / sw;
+        }
+        let range = prm.spacing * task.r_avoid();
+        for q in team {
+            let d = [p[0] - q[0], p[1] - q[1]];
+            let dist = d[0].hypot(d[1]);
+            if dist > 1e-9 && dist < range {
+                let w = prm.avoid * (range - dist) / dist;
+                v[0] += w * d[0];
+                v[1] += w * d[1];
+            }
+        }
+        v
+    }
+}
+
+impl Controller for MeanShift {
+    fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
+        let env: &Env = env;
+        let members = env.members(team);
+        if out.len() != 2 * members.len() {
+            return Err(Error::Invalid(format!(
+                "meanshift: {} action values for {} members",
+                out.len(),
+                members.len()
+            )));
+        }
+        let Task::Assembly(task) = env.task() else {
+            return Err(Error::Invalid(
+                "meanshift: the controller needs an assembly world".into(),
+            ));
+        };
+        let sim = env.sim();
+        let dt = sim.physics().dt;
+        let team_pos: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
+        for (k, &i) in members.iter().enumerate() {
+            let robot = &sim.agents()[i].robot;
+            if robot.drive != Drive::Holonomic {
+                return Err(Error::Invalid(format!(
+                    "meanshift: robot {i} is not holonomic (the controller sets a velocity)"
+                )));
+            }
+            let mut v = self.desired(task, team_pos[k], &team_pos);
+            let cap = self.params.speed * top_speed(robot);
+            let n = v[0].hypot(v[1]);
+            if n > cap {
+                v = [v[0] * cap / n, v[1] * cap / n];
+            }
+            let vel = sim.velocities()[i];
+            for c in 0..2 {
+                let f = robot.drag * v[c] + robot.mass * (v[c] - vel[c]) / dt;
+                out[2 * k + c] = if robot.max_force > 0.0 {
+                    (f / robot.max_force).clamp(-1.0, 1.0) as f32
+                } else {
+                    0.0
+                };
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,137 @@
+//! The mean-shift assembly controller (Sun et al. 2023): it fills the shape, its spring keeps the robots
+//! apart, it is deterministic, and bad settings or worlds are clear errors.
+mod common;
+
+use swarmlens::baseline::meanshift::{MeanShift, MeanShiftParams};
+use swarmlens::baseline::BaselineConfig;
+use swarmlens::control::{self, act_all, Controller};
+use swarmlens::task::{Env, Task};
+
+/// Coverage and close pairs (the reward's collisions) at the end of `steps` steps of the star world with
+/// seed `seed`, every robot driven by the mean-shift controller with `p`; and the actions of every step.
+fn run_star(p: MeanShiftParams, seed: u64, steps: usize) -> (f64, f64, Vec<Vec<f32>>) {
+    let world = common::shipped("star_assembly.toml");
+    let mut env = Env::new(&world, seed).unwrap();
+    let mut ctls: Vec<Box<dyn Controller>> = vec![Box::new(MeanShift::new(p))];
+    let mut acts = vec![Vec::new()];
+    let mut log = Vec::new();
+    for _ in 0..steps {
+        act_all(&mut ctls, &mut env, &mut acts).unwrap();
+        log.push(acts[0].clone());
+        env.step(&[acts[0].as_slice()]).unwrap();
+    }
+    let names = env.task().metric_names();
+    let m = env.metrics();
+    let get = |n: &str| m[names.iter().position(|x| *x == n).unwrap()];
+    (get("coverage"), get("reward_collisions"), log)
+}
+
+#[test]
+fn meanshift_fills_the_star_and_its_spring_sets_the_spacing() {
+    // the defaults: the spring acts inside r_avoid only, so the robots crowd a little and cover most cells
+    let (cov, pairs, _) = run_star(MeanShiftParams::default(), 1000, 200);
+    assert!(cov > 0.85, "coverage {cov}");
+    assert!(pairs > 10.0, "{pairs} close pairs");
+    // a stiffer spring reaching past r_avoid leaves almost no pair closer than r_avoid, at less coverage
+    let wide = MeanShiftParams {
+        spacing: 1.15,
+        avoid: 20.0,
+        ..MeanShiftParams::default()
+    };
+    let (cov_w, pairs_w, _) = run_star(wide, 1000, 200);
+    assert!(pairs_w <= 2.0, "{pairs_w} close pairs");
+    assert!(cov_w > 0.6 && cov_w < cov, "coverage {cov_w} against {cov}");
+    // the zero controller leaves the robots where they start
+    let world = common::shipped("star_assembly.toml");
+    let mut env = Env::new(&world, 1000).unwrap();
+    for _ in 0..200 {
+        env.step(&[&[0.0; 60]]).unwrap();
+    }
+    let names = env.task().metric_names();
+    let zero = env.metrics()[names.iter().position(|x| *x == "coverage").unwrap()];
+    assert!(cov > zero + 0.3, "{cov} against zero's {zero}");
+}
+
+#[test]
+fn meanshift_is_deterministic_and_its_actions_stay_in_the_force_box() {
+    let (_, _, a) = run_star(MeanShiftParams::default(), 7, 60);
+    let (_, _, b) = run_star(MeanShiftParams::default(), 7, 60);
+    assert_eq!(a, b);
+    assert!(a.iter().flatten().all(|x| x.is_finite() && x.abs() <= 1.0));
+    let (_, _, c) = run_star(MeanShiftParams::default(), 8, 60);
+    assert_ne!(a, c);
+}
+
+#[test]
+fn the_three_terms_point_where_they_should() {
+    let world = common::shipped("star_assembly.toml");
+    let env = Env::new(&world, 1).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("an assembly world")
+    };
+    let only = |enter: f64, explore: f64, avoid: f64| MeanShiftParams {
+        enter,
+        explore,
+        avoid,
+        ..MeanShiftParams::default()
+    };
+    let shape = task.shape();
+    // entering: from far outside, straight at the nearest cell centre
+    let p = [2.3, 2.3];
+    let (k, _) = shape.nearest_cell(p);
+    let g = shape.cells()[k];
+    let v = MeanShift::new(only(1.0, 0.0, 0.0)).desired(task, p, &[p]);
+    assert!((v[0] - (g[0] - p[0])).abs() < 1e-12 && (v[1] - (g[1] - p[1])).abs() < 1e-12);
+    // inside, the entering term is off
+    let inside = shape.cells()[shape.len() / 2];
+    assert_eq!(
+        MeanShift::new(only(1.0, 0.0, 0.0)).desired(task, inside, &[inside]),
+        [0.0, 0.0]
+    );
+    // interacting: two robots 0.1 m apart are pushed apart along their line, by avoid * (R - d)
+    let q = [inside[0] + 0.1, inside[1]];
+    let v = MeanShift::new(only(0.0, 0.0, 2.0)).desired(task, inside, &[inside, q]);
+    let want = 2.0 * (task.r_avoid() - 0.1);
+    assert!((v[0] + want).abs() < 1e-12 && v[1].abs() < 1e-12, "{v:?}");
+    // beyond R, nothing
+    let far = [inside[0] + task.r_avoid() + 0.01, inside[1]];
+    let v = MeanShift::new(only(0.0, 0.0, 2.0)).desired(task, inside, &[inside, far]);
+    assert_eq!(v, [0.0, 0.0]);
+    // exploring, with no cell occupied yet: toward the free cells' kernel-weighted centroid, which lies
+    // inside the sensing disc
+    let v = MeanShift::new(only(0.0, 1.0, 0.0)).desired(task, inside, &[inside]);
+    assert!(v[0].hypot(v[1]) < task.spec.r_sense);
+}
+
+#[test]
+fn bad_settings_and_worlds_are_clear_errors() {
+    let dir = common::tempdir();
+    let path = dir.path().join("c.toml");
+    let bad = |text: &str| -> String {
+        std::fs::write(&path, text).unwrap();
+        BaselineConfig::load(&path).unwrap_err().to_string()
+    };
+    let e = bad("[meanshift]\nspacing = 3.0\n");
+    assert!(
+        e.contains("c.toml") && e.contains("[meanshift]") && e.contains("spacing"),
+        "{e}"
+    );
+    let e = bad("[meanshift]\nspeed = 0.0\n");
+    assert!(e.contains("speed"), "{e}");
+    let e = bad("[meanshift]\navoid = nan\n");
+    assert!(e.contains("avoid"), "{e}");
+    let e = bad("[meanshift]\nstiffness = 1.0\n");
+    assert!(e.contains("stiffness"), "{e}");
+    std::fs::write(&path, "[meanshift]\nspacing = 1.1\n").unwrap();
+    assert_eq!(BaselineConfig::load(&path).unwrap().meanshift.spacing, 1.1);
+    // by name, like every controller; a pursuit world is refused when it acts
+    let mut ctl = control::builtin("meanshift", 0, 1, None).unwrap();
+    let world = common::shipped("pursuit_open.toml");
+    let mut env = Env::new(&world, 1).unwrap();
+    let n = env.members(0).len();
+    let e = ctl
+        .act(&mut env, 0, &mut vec![0.0; 2 * n])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("assembly"), "{e}");
+}
