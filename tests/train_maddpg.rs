@@ -442,3 +442,101 @@ fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_d
         assert!(err.contains("init") && err.contains(needle), "{err}");
     }
 }
+
+/// Mean squared difference between the prey actor's actions and the Reynolds rule's on the states of a
+/// rule-driven rollout of the tiny world (seed 99, never a training seed).
+fn distance_to_reynolds(actor: &Mlp) -> f64 {
+    let world =
+        swarmlens::world::World::load(common::root().join("tests/data/train/tiny_walled.toml"))
+            .unwrap();
+    let mut env = swarmlens::task::Env::new(&world, 99).unwrap();
+    let prey = world.team_index("prey").unwrap();
+    let mut rule: Box<dyn swarmlens::control::Controller> =
+        swarmlens::control::builtin("reynolds", prey, 99, None).unwrap();
+    let (mut sum, mut n) = (0.0, 0usize);
+    let mut obs = Vec::new();
+    for _ in 0..30 {
+        let m = env.members(prey).len();
+        let mut a = vec![0.0f32; 2 * m];
+        rule.act(&mut env, prey, &mut a).unwrap();
+        env.observe(prey, &mut obs);
+        let pi = actor.forward_rows(&obs, m).unwrap();
+        sum += pi
+            .iter()
+            .zip(&a)
+            .map(|(p, q)| ((p - q) as f64).powi(2))
+            .sum::<f64>();
+        n += a.len();
+        let acts: Vec<Vec<f32>> = (0..world.teams.len())
+            .map(|t| {
+                if t == prey {
+                    a.clone()
+                } else {
+                    vec![0.0; 2 * env.members(t).len()]
+                }
+            })
+            .collect();
+        let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
+        env.step(&refs).unwrap();
+    }
+    sum / n as f64
+}
+
+#[test]
+fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() {
+    let dir = common::tempdir();
+    let cfg = tiny_config(
+        dir.path(),
+        "imitate.toml",
+        "imitate = { team = \"prey\", controller = \"reynolds\" }",
+        6,
+    );
+    let fresh = Trainer::new(&cfg).unwrap();
+    let prey = fresh.world.team_index("prey").unwrap();
+    let before = distance_to_reynolds(&fresh.learners[prey].as_ref().unwrap().actor);
+    let out = dir.path().join("run");
+    swarmlens::train::run(&cfg, &out, false).unwrap();
+    let model = swarmlens::policy::model::Model::load(out.join("model")).unwrap();
+    let after = distance_to_reynolds(&model.team("prey").unwrap().actor);
+    assert!(after < 0.5 * before, "before {before}, after {after}");
+    // the card keeps the imitation settings
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        card["train_config"]["imitate"]["controller"].as_str(),
+        Some("reynolds")
+    );
+    // the same run again is bit-identical
+    let out2 = dir.path().join("run2");
+    swarmlens::train::run(&cfg, &out2, false).unwrap();
+    for f in ["actor_prey.safetensors", "critic_prey.safetensors"] {
+        assert_eq!(
+            std::fs::read(out.join("model").join(f)).unwrap(),
+            std::fs::read(out2.join("model").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // an unknown team or controller, or a team that does not learn, is refused with the field named
+    for (name, extra, needle) in [
+        (
+            "t.toml",
+            "imitate = { team = \"wolves\", controller = \"reynolds\" }",
+            "imitate.team",
+        ),
+        (
+            "c.toml",
+            "imitate = { team = \"prey\", controller = \"boids\" }",
+            "imitate.controller",
+        ),
+        (
+            "l.toml",
+            "teams = [\"predator\"]\nimitate = { team = \"prey\", controller = \"reynolds\" }",
+            "does not learn",
+        ),
+    ] {
+        let c = tiny_config(dir.path(), name, extra, 1);
+        let err = Trainer::new(&c).err().expect("must fail").to_string();
+        assert!(err.contains(needle), "{err}");
+    }
+}

@@ -59,7 +59,7 @@ pub struct Learner {
 pub struct UpdateStats {
     /// Critic TD loss.
     pub critic_loss: f64,
-    /// Actor loss (-Q plus regularisation).
+    /// Actor loss (-Q plus regularisation; the squared action error when imitating).
     pub actor_loss: f64,
 }
 
@@ -90,10 +90,18 @@ impl Learner {
 
     /// One critic and one actor update on `b`, then the soft target updates.
     pub fn update(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b).map_err(ce)?
+        self.update_t(b, false).map_err(ce)?
     }
 
-    fn update_t(&mut self, b: &Batch) -> candle_core::Result<Result<UpdateStats>> {
+    /// The same update with the actor fitted to the batch's actions instead of maximising Q: behaviour
+    /// cloning of whoever acted (`imitate` in a training config), its loss the mean squared difference
+    /// `mean (pi(o) - a)^2`. The critic learns by TD as in [`Learner::update`], so that it evaluates the
+    /// cloned policy (its targets take the target actor's actions).
+    pub fn update_imitation(&mut self, b: &Batch) -> Result<UpdateStats> {
+        self.update_t(b, true).map_err(ce)?
+    }
+
+    fn update_t(&mut self, b: &Batch, imitate: bool) -> candle_core::Result<Result<UpdateStats>> {
         let n = b.rew.len();
         let d = self.actor.spec.input;
         let a_dim = self.actor.spec.output;
@@ -119,11 +127,15 @@ impl Learner {
         if let Err(e) = self.opt_critic.step(&vars, &g) {
             return Ok(Err(e));
         }
-        // actor: maximise Q(o, pi(o))
+        // actor: maximise Q(o, pi(o)), or fit the batch's actions
         let pi = self.actor.forward_t(&o)?;
-        let qpi = self.critic.forward_t(&Tensor::cat(&[&o, &pi], 1)?)?;
-        let mut actor_loss = qpi.mean_all()?.neg()?;
-        if self.cfg.action_reg > 0.0 {
+        let mut actor_loss = if imitate {
+            (&pi - &a)?.sqr()?.mean_all()?
+        } else {
+            let qpi = self.critic.forward_t(&Tensor::cat(&[&o, &pi], 1)?)?;
+            qpi.mean_all()?.neg()?
+        };
+        if self.cfg.action_reg > 0.0 && !imitate {
             actor_loss = (actor_loss + (pi.sqr()?.mean_all()? * self.cfg.action_reg)?)?;
         }
         let avars = self.actor.vars();

@@ -6,7 +6,8 @@
 //! and after each episode runs `updates_per_episode` updates per learning team. A CSV log gets one row per
 //! episode; a checkpoint (weights, target networks, Adam moments, replay buffers, random-stream positions,
 //! counters) is written atomically every `checkpoint_every` episodes, and the model directory
-//! (`DIR/model/`) at the end.
+//! (`DIR/model/`) at the end. With `[imitate]`, one team acts with a rule-based controller instead and its
+//! actor is fitted to those actions (behaviour cloning, [`ImitateConfig`]).
 
 pub mod adam;
 pub mod maddpg;
@@ -105,6 +106,26 @@ pub struct TrainConfig {
     /// a snapshot on validation seeds afterwards); 0 or absent: none.
     #[serde(default)]
     pub snapshot_every: u64,
+    /// Behaviour cloning of a rule-based controller by one learning team (absent: none); see
+    /// [`ImitateConfig`].
+    #[serde(default)]
+    pub imitate: Option<ImitateConfig>,
+}
+
+/// `[imitate]`: one learning team acts with a rule-based controller instead of its actor (plus the
+/// exploration's Gaussian noise, no random actions), its actor is fitted to the actions it took
+/// ([`Learner::update_imitation`]) and its critic learns by TD, so that the run's model is the controller
+/// distilled into the team's networks, with a critic that evaluates it: a starting point for `init`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImitateConfig {
+    /// The learning team that imitates.
+    pub team: String,
+    /// The controller, by its `--controller` name (`meanshift`, `vicsek`, `reynolds`, `couzin`, ...).
+    pub controller: String,
+    /// Its parameters: a `--controller-config` file, relative to the training config; absent: defaults.
+    #[serde(default)]
+    pub controller_config: Option<PathBuf>,
 }
 
 impl TrainConfig {
@@ -146,6 +167,8 @@ pub struct Trainer {
     masks: Vec<Vec<usize>>,
     frozen: Vec<Option<std::sync::Arc<crate::policy::model::TeamPolicy>>>,
     rng: ChaCha8Rng,
+    /// The imitating team and its controller per environment (`imitate` in the config).
+    imitator: Option<(usize, Vec<Box<dyn crate::control::Controller>>)>,
     /// Counters.
     pub counters: Counters,
 }
@@ -306,6 +329,40 @@ impl Trainer {
             l.critic.copy_from(&p.critic)?;
             l.critic_target.copy_from(&p.critic)?;
         }
+        let imitator = match &cfg.imitate {
+            None => None,
+            Some(im) => {
+                let t = world
+                    .team_index(&im.team)
+                    .ok_or_else(|| bad("imitate.team", format!("unknown team {:?}", im.team)))?;
+                if learners[t].is_none() {
+                    return Err(bad(
+                        "imitate.team",
+                        format!("team {:?} does not learn: nothing to imitate with", im.team),
+                    ));
+                }
+                let params = match &im.controller_config {
+                    Some(p) => Some(crate::baseline::BaselineConfig::load(if p.is_absolute() {
+                        p.clone()
+                    } else {
+                        base.join(p)
+                    })?),
+                    None => None,
+                };
+                let ctls = (0..cfg.n_envs)
+                    .map(|e| {
+                        crate::control::builtin(
+                            &im.controller,
+                            t,
+                            cfg.seed.wrapping_add(e as u64),
+                            params.as_ref(),
+                        )
+                    })
+                    .collect::<Result<Vec<_>>>()
+                    .map_err(|e| bad("imitate.controller", e.to_string()))?;
+                Some((t, ctls))
+            }
+        };
         rng.set_stream(1);
         let counters = Counters {
             episode: 0,
@@ -324,6 +381,7 @@ impl Trainer {
             masks,
             frozen,
             rng,
+            imitator,
             counters,
         })
     }
@@ -361,7 +419,10 @@ impl Trainer {
             let mut acts = Vec::with_capacity(teams);
             for (t, o) in obs.iter().enumerate() {
                 let rows = o.len() / d.max(1);
-                acts.push(self.act(t, o, rows, eps)?);
+                acts.push(match self.imitated(t)? {
+                    Some(a) => a,
+                    None => self.act(t, o, rows, eps)?,
+                });
             }
             let per_env: Vec<Vec<Vec<f32>>> = (0..n_envs)
                 .map(|e| {
@@ -421,13 +482,19 @@ impl Trainer {
             {
                 continue;
             }
+            let imitate = matches!(&self.imitator, Some((it, _)) if *it == t);
             let mut sum = 0.0;
             for _ in 0..n {
                 self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
                 let l = self.learners[t]
                     .as_mut()
                     .ok_or_else(|| Error::Invalid("no learner".into()))?;
-                sum += l.update(&b)?.critic_loss;
+                sum += if imitate {
+                    l.update_imitation(&b)?
+                } else {
+                    l.update(&b)?
+                }
+                .critic_loss;
             }
             *cl = sum / n.max(1) as f64;
             did_update = true;
@@ -447,6 +514,29 @@ impl Trainer {
             }
         }
         all
+    }
+
+    /// The imitated controller's actions for team `t` in every environment, plus the exploration's
+    /// Gaussian noise; `None` unless `t` imitates.
+    fn imitated(&mut self, t: usize) -> Result<Option<Vec<f32>>> {
+        let Some((it, ctls)) = &mut self.imitator else {
+            return Ok(None);
+        };
+        if *it != t {
+            return Ok(None);
+        }
+        let mut all = Vec::new();
+        for (env, c) in self.batch.envs.iter_mut().zip(ctls.iter_mut()) {
+            let mut a = vec![0.0f32; 2 * env.members(t).len()];
+            c.act(env, t, &mut a)?;
+            all.extend(a);
+        }
+        let noise = self.cfg.explore.noise;
+        for x in all.iter_mut() {
+            let g: f64 = self.rng.sample(rand_distr::StandardNormal);
+            *x = (*x as f64 + noise * g).clamp(-1.0, 1.0) as f32;
+        }
+        Ok(Some(all))
     }
 
     /// Exploring actions of team `t` for `rows` observations.
