@@ -17,6 +17,7 @@ fn cfg() -> LearnConfig {
         grad_clip: 10.0,
         weight_decay: 0.0,
         action_reg: 0.0,
+        bc_weight: 0.0,
     }
 }
 
@@ -59,6 +60,60 @@ fn critic_updates_reduce_the_td_error_on_a_fixed_batch() {
     }
     let after = l.td_error(&b).unwrap();
     assert!(after < 0.3 * before, "TD error {before} -> {after}");
+}
+
+/// The actor's mean squared distance from the batch's actions.
+fn action_error(l: &Learner, b: &Batch) -> f64 {
+    let pi = l.actor.forward_rows(&b.obs, b.rew.len()).unwrap();
+    pi.iter()
+        .zip(&b.act)
+        .map(|(p, a)| ((p - a) as f64).powi(2))
+        .sum::<f64>()
+        / pi.len() as f64
+}
+
+#[test]
+fn a_behaviour_cloning_weight_keeps_the_actor_near_the_batchs_actions() {
+    use rand::Rng;
+    // the same learners and batch with and without the term: the critic's pull moves the plain actor
+    // anywhere, the weighted one toward the batch's actions
+    let run = |bc_weight: f64| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut l = Learner::new(
+            spec(6, 2, Activation::Tanh),
+            spec(8, 1, Activation::None),
+            LearnConfig { bc_weight, ..cfg() },
+            &mut rng,
+        )
+        .unwrap();
+        let n = 128;
+        let obs: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let next: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+        // the behaviour: a = 0.5 (o_0, -o_1); the reward prefers a_0 large, away from it
+        let act: Vec<f32> = (0..n)
+            .flat_map(|i| [0.5 * obs[6 * i], -0.5 * obs[6 * i + 1]])
+            .collect();
+        let rew: Vec<f32> = (0..n).map(|i| act[2 * i]).collect();
+        let b = Batch {
+            obs,
+            act,
+            rew,
+            next,
+        };
+        let before = action_error(&l, &b);
+        for _ in 0..300 {
+            l.update(&b).unwrap();
+        }
+        (before, action_error(&l, &b))
+    };
+    let (before, plain) = run(0.0);
+    let (same_start, cloned) = run(50.0);
+    assert_eq!(before, same_start);
+    assert!(cloned < 0.5 * before, "{before} -> {cloned}");
+    assert!(
+        cloned < 0.5 * plain,
+        "with the term {cloned}, without {plain}"
+    );
 }
 
 #[test]

@@ -34,6 +34,12 @@ pub struct LearnConfig {
     /// Penalty on the squared actor output in the actor loss (the reference MADDPG's 1e-3).
     #[serde(default)]
     pub action_reg: f64,
+    /// Weight `w` of a behaviour-cloning term in the actor loss, `-mean Q(o, pi(o)) + w mean (pi(o) -
+    /// a)^2` with `a` the batch's actions (as TD3+BC, Fujimoto and Gu 2021): it keeps the actor near what the
+    /// team did lately, so that fine-tuning a cloned policy (`imitate`, then `init`) does not leave it at
+    /// once for where a young critic points. 0 (the default): none.
+    #[serde(default)]
+    pub bc_weight: f64,
 }
 
 /// One team's networks and optimisers.
@@ -137,6 +143,9 @@ impl Learner {
         };
         if self.cfg.action_reg > 0.0 && !imitate {
             actor_loss = (actor_loss + (pi.sqr()?.mean_all()? * self.cfg.action_reg)?)?;
+        }
+        if self.cfg.bc_weight > 0.0 && !imitate {
+            actor_loss = (actor_loss + ((&pi - &a)?.sqr()?.mean_all()? * self.cfg.bc_weight)?)?;
         }
         let avars = self.actor.vars();
         let grads = actor_loss.backward()?;
