@@ -4,36 +4,33 @@
 //! predators), one environment on one thread; only the controllers' `act` calls are timed, and `env.step`
 //! separately, so the two can be compared directly. Episodes restart when done.
 
-use super::{Baseline, BaselineConfig};
-use crate::control::{act_all, Controller, Random, Zero};
+use crate::control::{act_all, builtin, Controller};
 use crate::error::Result;
 use crate::task::Env;
 use crate::world::World;
 use std::time::{Duration, Instant};
 
-/// Nanoseconds per agent-step of each controller (`zero`, `random`, `vicsek`, `reynolds`, `couzin`, default
-/// parameters) on `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no
-/// observations) as the last entry.
+/// Nanoseconds per agent-step of each controller (`zero`, `random`, and with default parameters `vicsek`,
+/// `reynolds`, `couzin`, or `meanshift` in an assembly world) on `world` over `steps` steps, then
+/// `env.step` (physics, contacts and rewards; no observations) as the last entry.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
-    let names = ["zero", "random", "vicsek", "reynolds", "couzin"];
-    let cfg = BaselineConfig::default();
+    let assembly = matches!(world.spec.task, Some(crate::task::TaskSpec::Assembly(_)));
+    let names: &[&str] = if assembly {
+        &["zero", "random", "meanshift"]
+    } else {
+        &["zero", "random", "vicsek", "reynolds", "couzin"]
+    };
     let seed = world.spec.seed;
     let agents = world.agent_count().max(1) as f64;
     let mut out = Vec::new();
     let mut step_time = Duration::ZERO;
     let mut step_count = 0u64;
-    for name in names {
+    for &name in names {
         let mut env = Env::new(world, seed)?;
         let teams = env.team_names().len();
         let mut ctls: Vec<Box<dyn Controller>> = (0..teams)
-            .map(|t| -> Box<dyn Controller> {
-                match Baseline::from_name(name) {
-                    Some(b) => Box::new(cfg.controller(b, t, seed)),
-                    None if name == "zero" => Box::new(Zero),
-                    None => Box::new(Random::new(seed, t as u64)),
-                }
-            })
-            .collect();
+            .map(|t| builtin(name, t, seed, None))
+            .collect::<Result<_>>()?;
         let mut actions: Vec<Vec<f32>> = vec![Vec::new(); teams];
         let mut act_time = Duration::ZERO;
         for _ in 0..steps {

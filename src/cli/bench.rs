@@ -92,17 +92,23 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         } else {
             PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         };
-        let path = a
-            .world
-            .first()
-            .cloned()
-            .unwrap_or_else(|| root.join("worlds/pursuit_open.toml"));
-        let w = World::load(&path)?;
-        for (name, ns) in crate::baseline::bench_controllers(&w, a.steps)? {
-            println!(
-                "{}",
-                serde_json::json!({"what": "controllers", "world": path.display().to_string(), "world_hash": w.hash, "controller": name, "ns_per_agent_step": ns})
-            );
+        // the pursuit baselines and the assembly rule, each in its world, unless --world names one
+        let paths = if a.world.is_empty() {
+            vec![
+                root.join("worlds/pursuit_open.toml"),
+                root.join("worlds/star_assembly.toml"),
+            ]
+        } else {
+            a.world.clone()
+        };
+        for path in paths {
+            let w = World::load(&path)?;
+            for (name, ns) in crate::baseline::bench_controllers(&w, a.steps)? {
+                println!(
+                    "{}",
+                    serde_json::json!({"what": "controllers", "world": path.display().to_string(), "world_hash": w.hash, "controller": name, "ns_per_agent_step": ns})
+                );
+            }
         }
         return Ok(());
     }
