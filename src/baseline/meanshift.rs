@@ -103,30 +103,9 @@ impl MeanShift {
                 v[1] += prm.enter * (g[1] - p[1]);
             }
         }
-        let r_sense = task.spec.r_sense;
-        let r_occ = task.occupancy_radius();
-        let occupied = task.occupied();
-        self.free.clear();
-        let free = &mut self.free;
-        shape.for_each_cell_within(p, r_sense, |c, d| {
-            if !occupied[c] && d > r_occ {
-                free.push((d, c));
-            }
-        });
-        // a fixed summation order, so that the result does not depend on the bucket grid's
-        self.free
-            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
-        for &(d, c) in &self.free {
-            let rho = 0.5 * (1.0 + (std::f64::consts::PI * d / r_sense).cos());
-            let g = shape.cells()[c];
-            sx += rho * (g[0] - p[0]);
-            sy += rho * (g[1] - p[1]);
-            sw += rho;
-        }
-        if sw > 0.0 {
-            v[0] += prm.explore * sx / sw;
-            v[1] += prm.explore * sy / sw;
+        if let Some(m) = task.mean_shift(p, task.occupied(), &mut self.free) {
+            v[0] += prm.explore * m[0];
+            v[1] += prm.explore * m[1];
         }
         let range = prm.spacing * task.r_avoid();
         for q in team {

@@ -342,16 +342,38 @@ impl Assembly {
 
     /// Unoccupied cells within `r_sense` of `o` (the observer occupies cells as a real robot there would),
     /// nearest first (ties by index), as `(distance, index)` into `cells`.
-    fn free_cells(&self, o: &Observer, occupied: &[bool], cells: &mut Vec<(f64, usize)>) {
+    fn free_cells(&self, p: [f64; 2], occupied: &[bool], cells: &mut Vec<(f64, usize)>) {
         cells.clear();
         let r_occ = self.occupancy_radius();
         self.shape
-            .for_each_cell_within(o.pos, self.spec.r_sense, |c, d| {
+            .for_each_cell_within(p, self.spec.r_sense, |c, d| {
                 if !occupied[c] && d > r_occ {
                     cells.push((d, c));
                 }
             });
         cells.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    }
+
+    /// The mean-shift vector at `p` (the reward's condition 3, Sun et al. 2023):
+    /// `sum_k rho_k (g_k - p) / sum_k rho_k` over the unoccupied cells `g_k` within `r_sense` that lie beyond
+    /// the occupancy radius, `rho_k = 0.5 (1 + cos(pi d_k / r_sense))`; `None` when there is no such cell
+    /// (or their weights sum to 0). `cells` is scratch space.
+    pub fn mean_shift(
+        &self,
+        p: [f64; 2],
+        occupied: &[bool],
+        cells: &mut Vec<(f64, usize)>,
+    ) -> Option<[f64; 2]> {
+        self.free_cells(p, occupied, cells);
+        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+        for &(d, c) in cells.iter() {
+            let rho = 0.5 * (1.0 + (std::f64::consts::PI * d / self.spec.r_sense).cos());
+            let g = self.shape.cells()[c];
+            sx += rho * (g[0] - p[0]);
+            sy += rho * (g[1] - p[1]);
+            sw += rho;
+        }
+        (sw > 0.0).then(|| [sx / sw, sy / sw])
     }
 
     /// The one observation function: what `o` sees of `view` given the real robots' `occupied` cells.
@@ -399,7 +421,7 @@ impl Assembly {
                 -o.vel[1] as f32,
             ]);
         }
-        self.free_cells(o, occupied, &mut scratch.cells);
+        self.free_cells(o.pos, occupied, &mut scratch.cells);
         let m = scratch.cells.len();
         let n = self.spec.n_cells;
         let at = t + 4;
@@ -487,25 +509,9 @@ impl Assembly {
         if self.intrusion(view, o, scratch) > 0.0 {
             return 0.0;
         }
-        self.free_cells(o, occupied, &mut scratch.cells);
-        if scratch.cells.is_empty() {
-            return 1.0;
-        }
-        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
-        for &(d, c) in &scratch.cells {
-            let rho = 0.5 * (1.0 + (std::f64::consts::PI * d / self.spec.r_sense).cos());
-            let g = self.shape.cells()[c];
-            sx += rho * (g[0] - o.pos[0]);
-            sy += rho * (g[1] - o.pos[1]);
-            sw += rho;
-        }
-        if sw <= 0.0 {
-            return 1.0;
-        }
-        if ((sx / sw).powi(2) + (sy / sw).powi(2)).sqrt() <= self.spec.delta {
-            1.0
-        } else {
-            0.0
+        match self.mean_shift(o.pos, occupied, &mut scratch.cells) {
+            Some(m) if (m[0].powi(2) + m[1].powi(2)).sqrt() > self.spec.delta => 0.0,
+            _ => 1.0,
         }
     }
 
