@@ -595,3 +595,34 @@ fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() 
         assert!(err.contains(needle), "{err}");
     }
 }
+
+#[test]
+fn an_imitation_run_with_a_noisy_controller_resumes_bit_for_bit() {
+    // Vicsek's noise comes from the controller's own stream: made afresh every episode from the
+    // episode's seeds, a resumed run draws what an uninterrupted one does
+    let dir = common::tempdir();
+    let cfg = tiny_config(
+        dir.path(),
+        "vicsek.toml",
+        "imitate = { team = \"prey\", controller = \"vicsek\" }",
+        6,
+    );
+    let mut full = Trainer::new(&cfg).unwrap();
+    for _ in 0..6 {
+        full.episode().unwrap();
+    }
+    let mut first = Trainer::new(&cfg).unwrap();
+    for _ in 0..3 {
+        first.episode().unwrap();
+    }
+    let ck = dir.path().join("checkpoint");
+    first.save_checkpoint(&ck).unwrap();
+    drop(first);
+    let mut resumed = Trainer::new(&cfg).unwrap();
+    resumed.load_checkpoint(&ck).unwrap();
+    for _ in 0..3 {
+        resumed.episode().unwrap();
+    }
+    assert!(full.counters.updates > 0);
+    assert_eq!(weights(&resumed), weights(&full));
+}

@@ -167,14 +167,35 @@ pub struct Trainer {
     masks: Vec<Vec<usize>>,
     frozen: Vec<Option<std::sync::Arc<crate::policy::model::TeamPolicy>>>,
     rng: ChaCha8Rng,
-    /// The imitating team and its controller per environment (`imitate` in the config).
-    imitator: Option<(usize, Vec<Box<dyn crate::control::Controller>>)>,
+    /// The imitating team, its controller's parameters and its controller per environment (`imitate` in
+    /// the config; the controllers are made afresh every episode from the episode's seeds, so that a run
+    /// resumed at an episode boundary draws the same noise as an uninterrupted one).
+    imitator: Option<Imitator>,
     /// Counters.
     pub counters: Counters,
 }
 
 fn ce(e: candle_core::Error) -> Error {
     Error::Invalid(format!("tensor error: {e}"))
+}
+
+/// See [`Trainer`]'s `imitator`.
+struct Imitator {
+    team: usize,
+    name: String,
+    params: Option<crate::baseline::BaselineConfig>,
+    controllers: Vec<Box<dyn crate::control::Controller>>,
+}
+
+impl Imitator {
+    /// The controllers of one episode, one per environment, seeded like the environments' resets.
+    fn start_episode(&mut self, env_seeds: &[u64]) -> Result<()> {
+        self.controllers = env_seeds
+            .iter()
+            .map(|&s| crate::control::builtin(&self.name, self.team, s, self.params.as_ref()))
+            .collect::<Result<_>>()?;
+        Ok(())
+    }
 }
 
 /// One episode's log row.
@@ -349,18 +370,16 @@ impl Trainer {
                     })?),
                     None => None,
                 };
-                let ctls = (0..cfg.n_envs)
-                    .map(|e| {
-                        crate::control::builtin(
-                            &im.controller,
-                            t,
-                            cfg.seed.wrapping_add(e as u64),
-                            params.as_ref(),
-                        )
-                    })
-                    .collect::<Result<Vec<_>>>()
+                let mut im = Imitator {
+                    team: t,
+                    name: im.controller.clone(),
+                    params,
+                    controllers: Vec::new(),
+                };
+                // the name is checked now, not at the first episode
+                im.start_episode(&[cfg.seed])
                     .map_err(|e| bad("imitate.controller", e.to_string()))?;
-                Some((t, ctls))
+                Some(im)
             }
         };
         rng.set_stream(1);
@@ -402,13 +421,19 @@ impl Trainer {
         let k = self.counters.episode;
         let eps = self.epsilon(k);
         let n_envs = self.cfg.n_envs;
-        for (e, env) in self.batch.envs.iter_mut().enumerate() {
-            env.reset(
+        let seeds: Vec<u64> = (0..n_envs as u64)
+            .map(|e| {
                 self.cfg
                     .seed
                     .wrapping_mul(1_000_003)
-                    .wrapping_add(k * n_envs as u64 + e as u64),
-            )?;
+                    .wrapping_add(k * n_envs as u64 + e)
+            })
+            .collect();
+        for (env, &s) in self.batch.envs.iter_mut().zip(&seeds) {
+            env.reset(s)?;
+        }
+        if let Some(im) = &mut self.imitator {
+            im.start_episode(&seeds)?;
         }
         let teams = self.world.teams.len();
         let steps = self.batch.envs[0].task().episode_steps();
@@ -482,7 +507,7 @@ impl Trainer {
             {
                 continue;
             }
-            let imitate = matches!(&self.imitator, Some((it, _)) if *it == t);
+            let imitate = self.imitator.as_ref().is_some_and(|im| im.team == t);
             let mut sum = 0.0;
             for _ in 0..n {
                 self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
@@ -519,14 +544,14 @@ impl Trainer {
     /// The imitated controller's actions for team `t` in every environment, plus the exploration's
     /// Gaussian noise; `None` unless `t` imitates.
     fn imitated(&mut self, t: usize) -> Result<Option<Vec<f32>>> {
-        let Some((it, ctls)) = &mut self.imitator else {
+        let Some(im) = &mut self.imitator else {
             return Ok(None);
         };
-        if *it != t {
+        if im.team != t {
             return Ok(None);
         }
         let mut all = Vec::new();
-        for (env, c) in self.batch.envs.iter_mut().zip(ctls.iter_mut()) {
+        for (env, c) in self.batch.envs.iter_mut().zip(im.controllers.iter_mut()) {
             let mut a = vec![0.0f32; 2 * env.members(t).len()];
             c.act(env, t, &mut a)?;
             all.extend(a);
