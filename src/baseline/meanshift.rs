@@ -11,8 +11,9 @@
 //!   `rho_k = 0.5 (1 + cos(pi d_k / r_sense))`), which moves the robot to the centroid of the free space
 //!   around it;
 //! - interacting: `avoid * sum_j (R - d_ij) u_ji` over the team's robots closer than
-//!   `R = spacing * r_avoid`, a linear spring pushing them apart (the reward's condition 2 is
-//!   `d_ij >= r_avoid`), with `u_ji` the unit vector from `j` to `i`.
+//!   `R = min(spacing * r_avoid, r_sense)`, a linear spring pushing them apart (the reward's condition 2
+//!   is `d_ij >= r_avoid`), with `u_ji` the unit vector from `j` to `i`. Every robot within `R` counts, not
+//!   only the observation's 6 nearest (at the spacings that matter, 0.3 m, there are rarely more).
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
 //! allows (a holonomic drive: `f = drag v* + m (v* - v) / dt`, each component clipped to the box), as the
@@ -107,7 +108,8 @@ impl MeanShift {
             v[0] += prm.explore * m[0];
             v[1] += prm.explore * m[1];
         }
-        let range = prm.spacing * task.r_avoid();
+        // no further than the robot senses
+        let range = (prm.spacing * task.r_avoid()).min(task.spec.r_sense);
         for q in team {
             let d = [p[0] - q[0], p[1] - q[1]];
             let dist = d[0].hypot(d[1]);
