@@ -97,10 +97,29 @@ fn the_three_terms_point_where_they_should() {
     let far = [inside[0] + task.r_avoid() + 0.01, inside[1]];
     let v = MeanShift::new(only(0.0, 0.0, 2.0)).desired(task, inside, &[inside, far]);
     assert_eq!(v, [0.0, 0.0]);
-    // exploring, with no cell occupied yet: toward the free cells' kernel-weighted centroid, which lies
-    // inside the sensing disc
-    let v = MeanShift::new(only(0.0, 1.0, 0.0)).desired(task, inside, &[inside]);
-    assert!(v[0].hypot(v[1]) < task.spec.r_sense);
+    // exploring: from the cell farthest from the shape's centre (a star tip) the free cells lie inward,
+    // so the mean-shift vector points back toward the centre
+    let cells = shape.cells();
+    let c = cells.iter().fold([0.0, 0.0], |a, g| {
+        [
+            a[0] + g[0] / cells.len() as f64,
+            a[1] + g[1] / cells.len() as f64,
+        ]
+    });
+    let tip = *cells
+        .iter()
+        .max_by(|a, b| {
+            let da = (a[0] - c[0]).hypot(a[1] - c[1]);
+            let db = (b[0] - c[0]).hypot(b[1] - c[1]);
+            da.total_cmp(&db)
+        })
+        .unwrap();
+    let v = MeanShift::new(only(0.0, 1.0, 0.0)).desired(task, tip, &[tip]);
+    let inward = (c[0] - tip[0]) * v[0] + (c[1] - tip[1]) * v[1];
+    assert!(
+        inward > 0.5 * v[0].hypot(v[1]) * (c[0] - tip[0]).hypot(c[1] - tip[1]),
+        "{v:?} from {tip:?} toward {c:?}"
+    );
 }
 
 #[test]

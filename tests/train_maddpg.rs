@@ -185,35 +185,47 @@ fn weights(tr: &Trainer) -> Vec<u32> {
         .collect()
 }
 
+/// `config` run for `first + rest` episodes without a break, and run for `first`, checkpointed into `ck`,
+/// loaded into a fresh trainer and run for `rest` more; with the updates done at the checkpoint.
+fn full_and_resumed(
+    config: &std::path::Path,
+    first: usize,
+    rest: usize,
+    ck: &std::path::Path,
+) -> (Trainer, Trainer, u64) {
+    let mut full = Trainer::new(config).unwrap();
+    for _ in 0..first + rest {
+        full.episode().unwrap();
+    }
+    let mut part = Trainer::new(config).unwrap();
+    for _ in 0..first {
+        part.episode().unwrap();
+    }
+    let updates = part.counters.updates;
+    part.save_checkpoint(ck).unwrap();
+    drop(part);
+    let mut resumed = Trainer::new(config).unwrap();
+    resumed.load_checkpoint(ck).unwrap();
+    assert_eq!(resumed.counters.episode, first as u64);
+    for _ in 0..rest {
+        resumed.episode().unwrap();
+    }
+    (full, resumed, updates)
+}
+
 #[test]
 fn a_resumed_run_matches_an_uninterrupted_one_bit_for_bit() {
     let config = common::root().join("tests/data/train/tiny.toml");
-    let mut full = Trainer::new(&config).unwrap();
-    for _ in 0..8 {
-        full.episode().unwrap();
-    }
-    let mut first = Trainer::new(&config).unwrap();
-    for _ in 0..4 {
-        first.episode().unwrap();
-    }
-    assert!(
-        first.counters.updates >= 100,
-        "{} updates before the checkpoint",
-        first.counters.updates
-    );
     let dir = common::tempdir();
     let ck = dir.path().join("checkpoint");
-    first.save_checkpoint(&ck).unwrap();
-    drop(first);
-    let mut resumed = Trainer::new(&config).unwrap();
-    resumed.load_checkpoint(&ck).unwrap();
-    assert_eq!(resumed.counters.episode, 4);
-    for _ in 0..4 {
-        resumed.episode().unwrap();
-    }
+    let (full, resumed, updates_at_checkpoint) = full_and_resumed(&config, 4, 4, &ck);
+    assert!(
+        updates_at_checkpoint >= 100,
+        "{updates_at_checkpoint} updates before the checkpoint"
+    );
     assert_eq!(resumed.counters.updates, full.counters.updates);
     assert!(
-        resumed.counters.updates - 100 >= 100,
+        resumed.counters.updates - updates_at_checkpoint >= 100,
         "at least 100 updates after the checkpoint"
     );
     assert_eq!(
@@ -607,22 +619,7 @@ fn an_imitation_run_with_a_noisy_controller_resumes_bit_for_bit() {
         "imitate = { team = \"prey\", controller = \"vicsek\" }",
         6,
     );
-    let mut full = Trainer::new(&cfg).unwrap();
-    for _ in 0..6 {
-        full.episode().unwrap();
-    }
-    let mut first = Trainer::new(&cfg).unwrap();
-    for _ in 0..3 {
-        first.episode().unwrap();
-    }
-    let ck = dir.path().join("checkpoint");
-    first.save_checkpoint(&ck).unwrap();
-    drop(first);
-    let mut resumed = Trainer::new(&cfg).unwrap();
-    resumed.load_checkpoint(&ck).unwrap();
-    for _ in 0..3 {
-        resumed.episode().unwrap();
-    }
+    let (full, resumed, _) = full_and_resumed(&cfg, 3, 3, &dir.path().join("checkpoint"));
     assert!(full.counters.updates > 0);
     assert_eq!(weights(&resumed), weights(&full));
 }

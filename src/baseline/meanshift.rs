@@ -75,6 +75,7 @@ impl MeanShiftParams {
 pub struct MeanShift {
     params: MeanShiftParams,
     free: Vec<(f64, usize)>,
+    team_pos: Vec<[f64; 2]>,
 }
 
 impl MeanShift {
@@ -83,6 +84,7 @@ impl MeanShift {
         MeanShift {
             params,
             free: Vec::new(),
+            team_pos: Vec::new(),
         }
     }
 
@@ -141,7 +143,9 @@ impl Controller for MeanShift {
         };
         let sim = env.sim();
         let dt = sim.physics().dt;
-        let team_pos: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
+        let mut team_pos = std::mem::take(&mut self.team_pos);
+        team_pos.clear();
+        team_pos.extend(members.iter().map(|&i| sim.positions()[i]));
         for (k, &i) in members.iter().enumerate() {
             let robot = &sim.agents()[i].robot;
             if robot.drive != Drive::Holonomic {
@@ -165,6 +169,7 @@ impl Controller for MeanShift {
                 };
             }
         }
+        self.team_pos = team_pos;
         Ok(())
     }
 }

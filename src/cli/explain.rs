@@ -213,14 +213,7 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
         world.set_team_count(t.trim(), n)?;
     }
     if a.ratio != 1.0 {
-        if !(a.ratio.is_finite() && a.ratio > 0.0) {
-            return Err(Error::input(
-                "--ratio",
-                "command line",
-                "ratio",
-                format!("must be finite and > 0, got {}", a.ratio),
-            ));
-        }
+        positive("ratio", a.ratio)?;
         world.scale_team_speed("predator", a.ratio);
     }
     let model = Model::load(a.model_path()?)?;
@@ -301,16 +294,23 @@ fn channel(a: &ExplainArgs, s: &Setup) -> Result<ArmOutput> {
     ))
 }
 
+/// `Err` naming the flag `--name` unless `v` is finite and > 0.
+fn positive(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::input(
+            format!("--{name}"),
+            "command line",
+            name,
+            format!("must be finite and > 0, got {v}"),
+        ))
+    }
+}
+
 /// Run `swarmlens explain`.
 pub fn run(a: &ExplainArgs) -> Result<()> {
-    if !(a.band.is_finite() && a.band > 0.0) {
-        return Err(Error::input(
-            "--band",
-            "command line",
-            "band",
-            format!("must be finite and > 0, got {}", a.band),
-        ));
-    }
+    positive("band", a.band)?;
     create_dir(&a.out)?;
     let summary = match a.what {
         What::Arm | What::Sgm => arm_figure(a)?,

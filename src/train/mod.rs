@@ -763,32 +763,28 @@ impl Trainer {
             }
             teams.insert(name.clone(), entry);
         }
-        let shaping = match &self.world.spec.task {
-            Some(crate::task::TaskSpec::Assembly(a))
-                if a.shaping != 0.0 || a.spacing_shaping != 0.0 =>
-            {
+        let asm = match &self.world.spec.task {
+            Some(crate::task::TaskSpec::Assembly(a)) => Some(a),
+            _ => None,
+        };
+        let null = serde_json::Value::Null;
+        let shaping = asm
+            .filter(|a| a.shaping != 0.0 || a.spacing_shaping != 0.0)
+            .map_or(null.clone(), |a| {
                 serde_json::json!({"kind": "potential",
                     "potential": "-weight * distance outside the shape - spacing_weight * sum over the nearest neighbours of max(0, r_avoid - distance)",
                     "weight": a.shaping, "spacing_weight": a.spacing_shaping, "gamma": a.shaping_gamma})
-            }
-            _ => serde_json::Value::Null,
-        };
-        let cost = match &self.world.spec.task {
-            Some(crate::task::TaskSpec::Assembly(a)) if a.spacing_cost != 0.0 => {
-                serde_json::json!({"kind": "spacing cost per step",
-                    "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance)",
-                    "spacing_cost": a.spacing_cost})
-            }
-            _ => serde_json::Value::Null,
-        };
-        let team_reward = match &self.world.spec.task {
-            Some(crate::task::TaskSpec::Assembly(a)) if a.team_reward != 0.0 => {
-                serde_json::json!({"kind": "team share of the 0/1 reward",
-                    "reward": "(1 - team_reward) * own + team_reward * mean over the team",
-                    "team_reward": a.team_reward})
-            }
-            _ => serde_json::Value::Null,
-        };
+            });
+        let cost = asm.filter(|a| a.spacing_cost != 0.0).map_or(null.clone(), |a| {
+            serde_json::json!({"kind": "spacing cost per step",
+                "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance)",
+                "spacing_cost": a.spacing_cost})
+        });
+        let team_reward = asm.filter(|a| a.team_reward != 0.0).map_or(null, |a| {
+            serde_json::json!({"kind": "team share of the 0/1 reward",
+                "reward": "(1 - team_reward) * own + team_reward * mean over the team",
+                "team_reward": a.team_reward})
+        });
         let model = serde_json::json!({
             "format": "swarmlens-model-1",
             "reward_shaping": shaping,
