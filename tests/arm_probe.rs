@@ -1,7 +1,7 @@
 //! Ghost probes are invisible and faithful; the ARM grid, SGM and Voronoi distances are right.
 mod common;
 
-use swarmlens::explain::arm::{sgm, Map};
+use swarmlens::explain::arm::{sgm, sgm_state_held, state_sources, Map};
 use swarmlens::explain::probe::{GhostWorld, ProbeState};
 use swarmlens::explain::voronoi::{boundary_distance, edges, steps_back_below};
 use swarmlens::task::view::Observer;
@@ -254,6 +254,82 @@ fn sgm_of_a_linear_map_is_its_slope_per_metre() {
         "{:?}",
         &g.values[..5]
     );
+}
+
+#[test]
+fn sgm_with_the_probe_state_held_leaves_out_the_seams_of_the_copied_state() {
+    // a map with slope 3 per metre in x plus a jump of 1 at x = 0, where the probes' copied robot changes
+    let nx = 50;
+    let h = 2.0 / nx as f64;
+    let map = Map {
+        values: (0..nx * nx)
+            .map(|k| {
+                let ix = k % nx;
+                3.0 * (ix as f64 * h) + if ix >= nx / 2 { 1.0 } else { 0.0 }
+            })
+            .collect(),
+        nx,
+        ny: nx,
+        extent: [-1.0, 1.0, -1.0, 1.0],
+    };
+    let seam: Vec<Option<usize>> = (0..nx * nx)
+        .map(|k| Some((k % nx >= nx / 2) as usize))
+        .collect();
+    let held = sgm_state_held(&map, &seam);
+    assert!(
+        held.values.iter().all(|v| (v - 3.0).abs() < 1e-9),
+        "the slope alone on both sides of the seam: {:?}",
+        &held.values[nx / 2 - 2..nx / 2 + 2]
+    );
+    // differentiated as it is, the jump is a ridge of 1 / (2 h) + 3 on the two columns beside it
+    let plain = sgm(&map);
+    assert!((plain.values[nx / 2] - (3.0 + 1.0 / (2.0 * h))).abs() < 1e-9);
+    // one source everywhere (the fixed and mean states): the plain SGM
+    let one = vec![None; nx * nx];
+    assert_eq!(sgm_state_held(&map, &one), plain);
+    // a cell whose neighbours both carry other states gets no component along that axis
+    let mut lone = vec![Some(0); nx * nx];
+    lone[nx + 5] = Some(1);
+    let g = sgm_state_held(&map, &lone);
+    assert_eq!(g.values[nx + 5], 0.0);
+}
+
+#[test]
+fn the_nearest_probe_state_copies_the_nearest_real_robot_of_the_team() {
+    use swarmlens::explain::arm::ArmSpec;
+    let env = run("pursuit_open.toml", 10);
+    let snap = env.snapshot();
+    let prey = env.team_names().iter().position(|t| t == "prey").unwrap();
+    let map = Map {
+        values: vec![0.0; 16 * 16],
+        nx: 16,
+        ny: 16,
+        extent: [-1.0, 1.0, -1.0, 1.0],
+    };
+    let mut spec = ArmSpec {
+        grid: (16, 16),
+        extent: None,
+        team: prey,
+        output: swarmlens::explain::arm::ArmOutput::Channel(0),
+        state: ProbeState::Nearest,
+        seed: 1,
+    };
+    let sources = state_sources(&env, &snap, &map, &spec);
+    let view = snap.view(env.sim().arena());
+    for (c, s) in map.centers().iter().zip(&sources) {
+        let i = s.expect("the prey team has robots");
+        assert_eq!(view.teams[i], prey);
+        let d = view.arena.distance(*c, view.positions[i]);
+        for j in (0..view.len()).filter(|&j| view.teams[j] == prey) {
+            assert!(d <= view.arena.distance(*c, view.positions[j]) + 1e-12);
+        }
+    }
+    // more than one region over this grid, and none for the states that are the same everywhere
+    assert!(sources.iter().any(|s| *s != sources[0]));
+    spec.state = ProbeState::Mean;
+    assert!(state_sources(&env, &snap, &map, &spec)
+        .iter()
+        .all(|s| s.is_none()));
 }
 
 #[test]

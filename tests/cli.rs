@@ -426,6 +426,39 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         .collect();
     assert!(filled.len() > 10);
     assert_eq!(filled, listed);
+    // with the probe's state held the copied robots' seams drop out: less SGM than the map's, on the
+    // same maps, and the summary says which gradient it took
+    let args = |gradient: &'static str, state: &'static str| {
+        [
+            "sgm",
+            "--model",
+            "models/pursuit_open",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--step",
+            "20",
+            "--grid",
+            "40",
+            "--seeds",
+            "3",
+            "--gradient",
+            gradient,
+            "--state",
+            state,
+        ]
+    };
+    let held = run(&args("state-held", "nearest"), &["sgm.csv"]);
+    assert_eq!(held["gradient"], "state_held");
+    assert_eq!(s["gradient"], "map");
+    assert_eq!(held["min"], s["min"]);
+    assert!(
+        held["sgm_elsewhere"].as_f64().unwrap() < s["sgm_elsewhere"].as_f64().unwrap(),
+        "{held} {s}"
+    );
+    // a state that is the same everywhere has no seams: both gradients agree
+    let fixed = run(&args("map", "fixed"), &["sgm.csv"]);
+    let fixed_held = run(&args("state-held", "fixed"), &["sgm.csv"]);
+    assert_eq!(fixed["over_seeds"], fixed_held["over_seeds"]);
     let s = run(
         &[
             "voronoi",

@@ -2,7 +2,7 @@
 
 use crate::control::{act_all, Controller, ControllerSpec};
 use crate::error::{Error, Result};
-use crate::explain::arm::{arm, sgm, ArmOutput, ArmSpec, Map};
+use crate::explain::arm::{arm, sgm, sgm_state_held, state_sources, ArmOutput, ArmSpec, Map};
 use crate::explain::probe::ProbeState;
 use crate::explain::report::{
     draw_map as draw, in_out_stats, predators, top_cells_boundary_distance,
@@ -42,6 +42,25 @@ pub enum What {
     /// Causal ablations (Fig. 3c-d): retrain with features masked, test every model on the same seeds
     /// (`--config FILE`, see [`crate::explain::ablation`]).
     Ablation,
+}
+
+/// How `explain sgm` differentiates the map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Gradient {
+    /// Central differences of the map as it is (the paper's SGM).
+    Map,
+    /// Differences only between cells whose probes carry the same state: with `--state nearest`, the seams
+    /// where the copied robot changes are left out (the same as `map` for the other states).
+    StateHeld,
+}
+
+impl Gradient {
+    fn name(self) -> &'static str {
+        match self {
+            Gradient::Map => "map",
+            Gradient::StateHeld => "state_held",
+        }
+    }
 }
 
 /// Predator behaviour in the Voronoi analysis.
@@ -93,6 +112,9 @@ pub struct ExplainArgs {
     /// with the mean elsewhere (0.03: the issue's).
     #[arg(long, default_value_t = 0.03)]
     pub band: f64,
+    /// sgm: differentiate the map as it is, or with the probe's own state held.
+    #[arg(long, value_enum, default_value = "map")]
+    pub gradient: Gradient,
     /// Controllers of the run (as in `sim`).
     #[arg(long, default_value = "policy")]
     pub controller: String,
@@ -346,6 +368,7 @@ fn parse_steps(s: &str) -> Result<Vec<u64>> {
 struct Probed {
     s: Setup,
     snap: Snapshot,
+    spec: ArmSpec,
     map: Map,
     trails: Vec<Vec<[f64; 2]>>,
     seconds: f64,
@@ -388,10 +411,21 @@ fn probe_at(a: &ExplainArgs, seed: u64, step: u64) -> Result<Probed> {
     Ok(Probed {
         s,
         snap,
+        spec,
         map,
         trails,
         seconds,
     })
+}
+
+/// The SGM of a probed map, as `--gradient` says.
+fn sgm_of(a: &ExplainArgs, p: &Probed) -> Map {
+    match a.gradient {
+        Gradient::Map => sgm(&p.map),
+        Gradient::StateHeld => {
+            sgm_state_held(&p.map, &state_sources(&p.s.env, &p.snap, &p.map, &p.spec))
+        }
+    }
 }
 
 /// Width in m of the distance bins of the SGM profile, and their number (0 to 0.3 m from the boundary).
@@ -500,7 +534,7 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     let values = &p.map.values;
     let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "seconds": p.seconds, "min": values.iter().copied().fold(f64::INFINITY, f64::min), "max": values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
     if a.what == What::Sgm {
-        let g = sgm(&p.map);
+        let g = sgm_of(a, &p);
         write_atomic(a.out.join("sgm.csv"), g.to_csv().as_bytes())?;
         draw(
             a.out.join("sgm.png"),
@@ -516,13 +550,15 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         out["sgm_elsewhere"] = far.into();
         out["sgm_ratio"] = (near / far).into();
         out["band_m"] = a.band.into();
+        out["gradient"] = a.gradient.name().into();
+        out["state"] = a.state.clone().into();
         out["what"] = "sgm".into();
         // the same figures on every seed of --seed .. --seed + --seeds - 1 (the map above is the first)
         let mut rows = vec![(near, far)];
         let mut profiles = vec![profile];
         for k in 1..a.seeds.max(1) {
             let q = probe_at(a, a.seed + k, step)?;
-            let (n, f, prof) = sgm_near_far(&sgm(&q.map), &q, a.band);
+            let (n, f, prof) = sgm_near_far(&sgm_of(a, &q), &q, a.band);
             rows.push((n, f));
             profiles.push(prof);
         }

@@ -2,7 +2,7 @@
 //! the arena; its observation fed in one batch to the actor (any action channel) or to the critic
 //! (`Q(o, pi(o))`). Also the spatial gradient magnitude (SGM) of a map.
 
-use super::probe::{GhostWorld, ProbeState};
+use super::probe::{state_source, GhostWorld, ProbeState};
 use crate::error::Result;
 use crate::policy::model::TeamPolicy;
 use crate::task::{Env, Scratch, Snapshot};
@@ -161,26 +161,63 @@ pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) 
 
 /// Spatial gradient magnitude of `map`: central differences per metre (one-sided at the edges).
 pub fn sgm(map: &Map) -> Map {
+    gradient_magnitude(map, |_, _| true)
+}
+
+/// Which real robot's state the probe of each cell of `map` carries (row-major, see
+/// [`state_source`]): with [`ProbeState::Nearest`] the nearest robot of `spec.team` in `snapshot`, so the
+/// map is made of regions, one per robot, with a seam wherever the copied robot changes; `None` at every
+/// cell for the other settings.
+pub fn state_sources(
+    env: &Env,
+    snapshot: &Snapshot,
+    map: &Map,
+    spec: &ArmSpec,
+) -> Vec<Option<usize>> {
+    let view = snapshot.view(env.sim().arena());
+    map.centers()
+        .iter()
+        .map(|c| state_source(&view, *c, spec.team, spec.state))
+        .collect()
+}
+
+/// The SGM with the probe's own state held: a difference is taken only between cells whose probes carry
+/// the same state (`sources`, from [`state_sources`]), one-sided where one neighbour's differs, and a
+/// component is 0 where both do. The seams where the copied robot changes are then left out, and what is
+/// left is the response to the probe's position alone. Equal to [`sgm`] when every cell has the same source.
+pub fn sgm_state_held(map: &Map, sources: &[Option<usize>]) -> Map {
+    gradient_magnitude(map, |a, b| sources[a] == sources[b])
+}
+
+/// Central differences per metre between cells `same` pairs (cell indices, row-major), one-sided where only
+/// one neighbour pairs with the cell (as at the edges), 0 where neither does.
+fn gradient_magnitude(map: &Map, same: impl Fn(usize, usize) -> bool) -> Map {
     let (nx, ny) = (map.nx, map.ny);
     let hx = (map.extent[1] - map.extent[0]) / nx as f64;
     let hy = (map.extent[3] - map.extent[2]) / ny as f64;
-    let v = |ix: usize, iy: usize| map.values[iy * nx + ix];
+    // the derivative at cell `c` from its neighbours `a` (before) and `b` (after), `h` apart
+    let diff = |c: usize, a: Option<usize>, b: Option<usize>, h: f64| {
+        let a = a.filter(|&a| same(c, a));
+        let b = b.filter(|&b| same(c, b));
+        match (a, b) {
+            (Some(a), Some(b)) => (map.values[b] - map.values[a]) / (2.0 * h),
+            (Some(a), None) => (map.values[c] - map.values[a]) / h,
+            (None, Some(b)) => (map.values[b] - map.values[c]) / h,
+            (None, None) => 0.0,
+        }
+    };
     let mut out = vec![0.0; nx * ny];
     for iy in 0..ny {
         for ix in 0..nx {
-            let (a, b) = (ix.saturating_sub(1), (ix + 1).min(nx - 1));
-            let gx = if b > a {
-                (v(b, iy) - v(a, iy)) / ((b - a) as f64 * hx)
-            } else {
-                0.0
-            };
-            let (c, d) = (iy.saturating_sub(1), (iy + 1).min(ny - 1));
-            let gy = if d > c {
-                (v(ix, d) - v(ix, c)) / ((d - c) as f64 * hy)
-            } else {
-                0.0
-            };
-            out[iy * nx + ix] = (gx * gx + gy * gy).sqrt();
+            let c = iy * nx + ix;
+            let gx = diff(c, (ix > 0).then(|| c - 1), (ix + 1 < nx).then(|| c + 1), hx);
+            let gy = diff(
+                c,
+                (iy > 0).then(|| c - nx),
+                (iy + 1 < ny).then(|| c + nx),
+                hy,
+            );
+            out[c] = (gx * gx + gy * gy).sqrt();
         }
     }
     Map {

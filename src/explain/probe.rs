@@ -15,7 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::sim::Sim;
-use crate::task::view::Observer;
+use crate::task::view::{Observer, View};
 use crate::task::{Env, Scene, Scratch, Snapshot, Task};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -100,13 +100,9 @@ impl GhostWorld {
         let view = self.snapshot.view(self.sim.arena());
         let (vel, heading) = match state {
             ProbeState::Fixed { heading, velocity } => (velocity, heading),
-            ProbeState::Nearest => {
-                let mut nb = Vec::new();
-                view.nearest(p, Some(team), None, 1, f64::INFINITY, &mut nb);
-                nb.first()
-                    .map(|n| (view.velocities[n.index], view.headings[n.index]))
-                    .unwrap_or(([0.0; 2], 0.0))
-            }
+            ProbeState::Nearest => state_source(&view, p, team, state)
+                .map(|i| (view.velocities[i], view.headings[i]))
+                .unwrap_or(([0.0; 2], 0.0)),
             ProbeState::Mean => {
                 let idx: Vec<usize> = (0..view.len()).filter(|&i| view.teams[i] == team).collect();
                 let k = idx.len().max(1) as f64;
@@ -141,6 +137,20 @@ impl GhostWorld {
         out: &mut [f32],
     ) {
         env.observe_with(&self.scene(), o, rng, scratch, out);
+    }
+}
+
+/// The real robot of `view` whose heading and velocity a probe at `p` of team `team` copies: with
+/// [`ProbeState::Nearest`] the nearest robot of the team (`None` when it has none); `None` for the other
+/// settings, whose state is the same at every point.
+pub fn state_source(view: &View, p: [f64; 2], team: usize, state: ProbeState) -> Option<usize> {
+    match state {
+        ProbeState::Nearest => {
+            let mut nb = Vec::new();
+            view.nearest(p, Some(team), None, 1, f64::INFINITY, &mut nb);
+            nb.first().map(|n| n.index)
+        }
+        ProbeState::Fixed { .. } | ProbeState::Mean => None,
     }
 }
 
