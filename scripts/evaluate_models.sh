@@ -17,12 +17,13 @@ ev() { # name model world out-label controller [extra...]
 names=("$@"); [ ${#names[@]} -gt 0 ] || names=(assembly pursuit_open pursuit_walled)
 for n in "${names[@]}"; do
   case $n in
-    assembly)
+    assembly|assembly_from_rule)
       for w in star_assembly letter_b_assembly hexagon_assembly; do
-        ev assembly "worlds/$w.toml" "${w}_policy" policy --steps 300
-        ev assembly "worlds/$w.toml" "${w}_random" random --steps 300
-        ev assembly "worlds/$w.toml" "${w}_zero" zero --steps 300
+        ev "$n" "worlds/$w.toml" "${w}_policy" policy --steps 300
+        ev "$n" "worlds/$w.toml" "${w}_random" random --steps 300
+        ev "$n" "worlds/$w.toml" "${w}_zero" zero --steps 300
         # the mean-shift rule (Sun et al. 2023): its defaults, and the gains tuned for spacing
+        [ "$n" = assembly ] || continue
         ev assembly "worlds/$w.toml" "${w}_meanshift" meanshift --steps 300
         ev assembly "worlds/$w.toml" "${w}_meanshift_spaced" meanshift --steps 300 \
           --controller-config models/assembly/meanshift_spaced.toml

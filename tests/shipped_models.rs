@@ -1,0 +1,71 @@
+//! Every model directory committed under `models/` loads, and its networks fit the world it is evaluated in:
+//! a change to an observation or action layout that would strand a shipped model fails here.
+
+mod common;
+
+use swarmlens::policy::model::Model;
+use swarmlens::task::Env;
+
+fn model_dirs(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            if p.join("model.json").exists() {
+                out.push(p.clone());
+            }
+            model_dirs(&p, out);
+        }
+    }
+}
+
+/// The world each top-level model directory is evaluated in (its README's); the directories nested in it
+/// (earlier snapshots, ablation runs) use the same one.
+const WORLDS: [(&str, &str); 7] = [
+    ("assembly", "star_assembly.toml"),
+    ("assembly_from_rule", "star_assembly.toml"),
+    ("pursuit_open", "pursuit_open.toml"),
+    ("pursuit_open_body", "pursuit_open_body.toml"),
+    ("pursuit_open_turn01", "pursuit_open_turn01.toml"),
+    ("pursuit_open_turn0", "pursuit_open.toml"),
+    ("pursuit_walled", "pursuit_walled.toml"),
+];
+
+#[test]
+fn every_committed_model_loads_into_the_world_it_is_evaluated_in() {
+    let root = common::root();
+    let models = root.join("models");
+    let mut dirs = Vec::new();
+    model_dirs(&models, &mut dirs);
+    dirs.sort();
+    assert!(dirs.len() >= 8, "{dirs:?}");
+    for d in &dirs {
+        let top = d.strip_prefix(&models).unwrap().components().next().unwrap();
+        let top = top.as_os_str().to_str().unwrap();
+        let (_, world) = WORLDS
+            .iter()
+            .find(|(n, _)| *n == top)
+            .unwrap_or_else(|| panic!("{}: add its world to WORLDS", d.display()));
+        let model = Model::load(d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
+        let mut env = Env::new(&common::shipped(world), 1).unwrap();
+        let mut teams = 0;
+        for t in 0..env.team_names().len() {
+            if model.team(&env.team_names()[t]).is_none() {
+                continue;
+            }
+            let p = model
+                .for_team(&env, t)
+                .unwrap_or_else(|e| panic!("{}: {e}", d.display()));
+            // one forward pass on the team's real observations: tanh outputs
+            let mut obs = Vec::new();
+            env.observe(t, &mut obs);
+            let a = p.act(&obs, env.members(t).len()).unwrap();
+            assert!(
+                a.iter().all(|v| v.is_finite() && v.abs() <= 1.0),
+                "{}",
+                d.display()
+            );
+            teams += 1;
+        }
+        assert!(teams > 0, "{}: no team of {world}", d.display());
+    }
+}
