@@ -39,7 +39,12 @@ fn every_committed_model_loads_into_the_world_it_is_evaluated_in() {
     dirs.sort();
     assert!(dirs.len() >= 8, "{dirs:?}");
     for d in &dirs {
-        let top = d.strip_prefix(&models).unwrap().components().next().unwrap();
+        let top = d
+            .strip_prefix(&models)
+            .unwrap()
+            .components()
+            .next()
+            .unwrap();
         let top = top.as_os_str().to_str().unwrap();
         let (_, world) = WORLDS
             .iter()
