@@ -13,7 +13,7 @@ use crate::plot::{
 use crate::policy::model::{Model, PolicyController};
 use crate::task::{Env, Snapshot, Task};
 use crate::world::World;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Mean and top-10% mean of a critic map inside and outside the target shape:
 /// `[in_mean, out_mean, in_top10, out_top10]`.
@@ -297,7 +297,9 @@ pub fn run_report(
 }
 
 /// The body of the scene examples: [`run_report`] into `runs/NAME/` from the repository root, a headline
-/// and the output folder on stdout, or the error on stderr and exit code 2.
+/// and the output folder on stdout, or the error on stderr and exit code 2. The command line may replace
+/// the defaults: `--model DIR`, `--seed N`, `--out DIR` (e.g. `cargo run --release --example
+/// star_assembly -- --model models/assembly_from_rule`).
 #[allow(clippy::too_many_arguments)]
 pub fn run_example(
     name: &str,
@@ -309,12 +311,17 @@ pub fn run_example(
     output: &str,
     headline: impl Fn(&serde_json::Value) -> String,
 ) {
-    let out = Path::new("runs").join(name);
+    let fail = |e: &dyn std::fmt::Display| -> ! {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    };
+    let args =
+        ExampleArgs::parse(std::env::args().skip(1), name, model).unwrap_or_else(|e| fail(&e));
     match run_report(
         Path::new(world),
-        Path::new(model),
-        &out,
-        1,
+        &args.model,
+        &args.out,
+        args.seed,
         steps,
         map_steps,
         team,
@@ -324,16 +331,68 @@ pub fn run_example(
             println!("{}", headline(&s["final_metrics"]));
             println!(
                 "wrote {} ({} ARMs: {}; stats.png, run.gif, summary.json) in {:.1} s",
-                out.display(),
+                args.out.display(),
                 output,
                 s["maps"],
                 s["seconds"].as_f64().unwrap_or(0.0)
             );
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::exit(2);
+        Err(e) => fail(&e),
+    }
+}
+
+/// The settings a scene example takes from its command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExampleArgs {
+    /// The model directory (`--model`; default: the example's shipped model).
+    pub model: PathBuf,
+    /// Seed of the run (`--seed`; default 1).
+    pub seed: u64,
+    /// Output folder (`--out`; default `runs/NAME`).
+    pub out: PathBuf,
+}
+
+impl ExampleArgs {
+    /// Parse `args` (without the program name) over the defaults of example `name` with `model`.
+    pub fn parse(
+        args: impl IntoIterator<Item = String>,
+        name: &str,
+        model: &str,
+    ) -> Result<ExampleArgs> {
+        let mut a = ExampleArgs {
+            model: PathBuf::from(model),
+            seed: 1,
+            out: Path::new("runs").join(name),
+        };
+        let bad = |field: &str, why: String| {
+            Error::input(format!("--{field}"), "command line", field, why)
+        };
+        let mut it = args.into_iter();
+        while let Some(flag) = it.next() {
+            let mut value = |f: &str| {
+                it.next()
+                    .ok_or_else(|| bad(f, format!("{flag} needs a value")))
+            };
+            match flag.as_str() {
+                "--model" => a.model = PathBuf::from(value("model")?),
+                "--out" => a.out = PathBuf::from(value("out")?),
+                "--seed" => {
+                    let v = value("seed")?;
+                    a.seed = v
+                        .parse()
+                        .map_err(|_| bad("seed", format!("{v:?} is not a seed")))?;
+                }
+                o => {
+                    return Err(Error::input(
+                        o,
+                        "command line",
+                        "argument",
+                        "unknown (the examples take --model DIR, --seed N, --out DIR)",
+                    ))
+                }
+            }
         }
+        Ok(a)
     }
 }
 
