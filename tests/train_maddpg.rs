@@ -609,6 +609,50 @@ fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() 
 }
 
 #[test]
+fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning() {
+    // `actor = "q"`: the rule still acts, but its actor follows the critic (TD3+BC with bc_weight): with no
+    // behaviour-cloning term it does not come near the rule's actions as the clone does; with a large one
+    // it does
+    let dir = common::tempdir();
+    let run = |name: &str, actor: &str, bc: f64| {
+        let cfg = tiny_config(
+            dir.path(),
+            &format!("{name}.toml"),
+            &format!(
+                "imitate = {{ team = \"prey\", controller = \"reynolds\", actor = \"{actor}\" }}"
+            ),
+            6,
+        );
+        let text = std::fs::read_to_string(&cfg)
+            .unwrap()
+            .replace("[learn]", &format!("[learn]\nbc_weight = {bc}"));
+        std::fs::write(&cfg, text).unwrap();
+        let out = dir.path().join(name);
+        swarmlens::train::run(&cfg, &out, false).unwrap();
+        let model = swarmlens::policy::model::Model::load(out.join("model")).unwrap();
+        let card: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap())
+                .unwrap();
+        assert_eq!(card["train_config"]["imitate"]["actor"], actor);
+        distance_to_reynolds(&model.team("prey").unwrap().actor)
+    };
+    let clone = run("clone", "clone", 0.0);
+    let q = run("q", "q", 0.0);
+    let anchored = run("anchored", "q", 100.0);
+    assert!(q > 4.0 * clone, "clone {clone}, q {q}");
+    assert!(anchored < 0.5 * q, "anchored {anchored}, q {q}");
+    // an unknown objective is refused with the field named
+    let c = tiny_config(
+        dir.path(),
+        "bad.toml",
+        "imitate = { team = \"prey\", controller = \"reynolds\", actor = \"greedy\" }",
+        1,
+    );
+    let err = Trainer::new(&c).err().expect("must fail").to_string();
+    assert!(err.contains("actor") || err.contains("greedy"), "{err}");
+}
+
+#[test]
 fn an_imitation_run_with_a_noisy_controller_resumes_bit_for_bit() {
     // Vicsek's noise comes from the controller's own stream: made afresh every episode from the
     // episode's seeds, a resumed run draws what an uninterrupted one does

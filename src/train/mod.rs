@@ -7,7 +7,8 @@
 //! episode; a checkpoint (weights, target networks, Adam moments, replay buffers, random-stream positions,
 //! counters) is written atomically every `checkpoint_every` episodes, and the model directory
 //! (`DIR/model/`) at the end. With `[imitate]`, one team acts with a rule-based controller instead and its
-//! actor is fitted to those actions (behaviour cloning, [`ImitateConfig`]).
+//! actor is fitted to those actions (behaviour cloning) or, with `actor = "q"`, trained on them by TD3+BC
+//! ([`ImitateConfig`]).
 
 pub mod adam;
 pub mod maddpg;
@@ -126,6 +127,23 @@ pub struct ImitateConfig {
     /// Its parameters: a `--controller-config` file, relative to the training config; absent: defaults.
     #[serde(default)]
     pub controller_config: Option<PathBuf>,
+    /// What the team's actor learns from the rule's transitions (default `clone`).
+    #[serde(default)]
+    pub actor: ImitateActor,
+}
+
+/// The actor's objective in an `[imitate]` run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImitateActor {
+    /// Behaviour cloning: fit the rule's actions ([`Learner::update_imitation`]).
+    #[default]
+    Clone,
+    /// Maximise the critic's `Q(o, pi(o))`, plus `bc_weight` times the squared distance to the rule's
+    /// actions ([`Learner::update`]): TD3+BC on the rule's transitions. The data keep coming from the rule,
+    /// so the actor can improve on it where the critic says so without its own drift feeding back into
+    /// what it learns from.
+    Q,
 }
 
 impl TrainConfig {
@@ -182,6 +200,7 @@ fn ce(e: candle_core::Error) -> Error {
 /// See [`Trainer`]'s `imitator`.
 struct Imitator {
     team: usize,
+    actor: ImitateActor,
     name: String,
     params: Option<crate::baseline::BaselineConfig>,
     controllers: Vec<Box<dyn crate::control::Controller>>,
@@ -372,6 +391,7 @@ impl Trainer {
                 };
                 let mut im = Imitator {
                     team: t,
+                    actor: im.actor,
                     name: im.controller.clone(),
                     params,
                     controllers: Vec::new(),
@@ -507,7 +527,11 @@ impl Trainer {
             {
                 continue;
             }
-            let imitate = self.imitator.as_ref().is_some_and(|im| im.team == t);
+            // the imitating team's actor clones the rule, unless it maximises Q on the rule's data
+            let imitate = self
+                .imitator
+                .as_ref()
+                .is_some_and(|im| im.team == t && im.actor == ImitateActor::Clone);
             let mut sum = 0.0;
             for _ in 0..n {
                 self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
