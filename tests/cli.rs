@@ -448,7 +448,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         ]
     };
     let held = run(&args("state-held", "nearest"), &["sgm.csv"]);
-    assert_eq!(held["gradient"], "state_held");
+    assert_eq!(held["gradient"], "state-held");
     assert_eq!(s["gradient"], "map");
     assert_eq!(held["min"], s["min"]);
     assert!(

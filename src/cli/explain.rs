@@ -54,15 +54,6 @@ pub enum Gradient {
     StateHeld,
 }
 
-impl Gradient {
-    fn name(self) -> &'static str {
-        match self {
-            Gradient::Map => "map",
-            Gradient::StateHeld => "state_held",
-        }
-    }
-}
-
 /// Predator behaviour in the Voronoi analysis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Condition {
@@ -550,7 +541,11 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         out["sgm_elsewhere"] = far.into();
         out["sgm_ratio"] = (near / far).into();
         out["band_m"] = a.band.into();
-        out["gradient"] = a.gradient.name().into();
+        out["gradient"] = a
+            .gradient
+            .to_possible_value()
+            .map(|v| v.get_name().to_string())
+            .into();
         out["state"] = a.state.clone().into();
         out["what"] = "sgm".into();
         // the same figures on every seed of --seed .. --seed + --seeds - 1 (the map above is the first)
