@@ -60,3 +60,33 @@ pub fn write_json(path: impl AsRef<Path>, value: &serde_json::Value) -> Result<(
     text.push('\n');
     write_atomic(path, text.as_bytes())
 }
+
+/// `path` as a model card records it: relative to the current directory when it lies under it (a run
+/// started at the repository root then names `models/...` or `worlds/...`, valid in any clone), with `.`
+/// and `a/..` removed lexically (no file system access, so links are not followed).
+pub fn card_path(path: impl AsRef<Path>) -> String {
+    use std::path::Component;
+    let path = path.as_ref();
+    let cwd = std::env::current_dir().ok();
+    let abs = match &cwd {
+        Some(c) if path.is_relative() => c.join(path),
+        _ => path.to_path_buf(),
+    };
+    let mut clean = std::path::PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if !clean.pop() {
+                    clean.push("..");
+                }
+            }
+            other => clean.push(other),
+        }
+    }
+    let shown = match &cwd {
+        Some(c) => clean.strip_prefix(c).unwrap_or(&clean),
+        None => &clean,
+    };
+    shown.display().to_string()
+}

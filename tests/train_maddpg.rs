@@ -574,6 +574,8 @@ fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() 
         card["train_config"]["imitate"]["controller"].as_str(),
         Some("reynolds")
     );
+    // the world as a path from the repository root (where cargo runs the tests), valid in any clone
+    assert_eq!(card["world"], "tests/data/train/tiny_walled.toml");
     // the same run again is bit-identical
     let out2 = dir.path().join("run2");
     swarmlens::train::run(&cfg, &out2, false).unwrap();
@@ -666,4 +668,15 @@ fn an_imitation_run_with_a_noisy_controller_resumes_bit_for_bit() {
     let (full, resumed, _) = full_and_resumed(&cfg, 3, 3, &dir.path().join("checkpoint"));
     assert!(full.counters.updates > 0);
     assert_eq!(weights(&resumed), weights(&full));
+}
+
+#[test]
+fn a_card_names_its_world_from_the_current_directory_without_dot_dots() {
+    use swarmlens::io::card_path;
+    let cwd = std::env::current_dir().unwrap();
+    assert_eq!(card_path("models/a/../b/./w.toml"), "models/b/w.toml");
+    assert_eq!(card_path(cwd.join("worlds/x.toml")), "worlds/x.toml");
+    // outside the current directory: absolute, cleaned
+    let outside = std::path::Path::new("/definitely/not/here/../there/w.toml");
+    assert_eq!(card_path(outside), "/definitely/not/there/w.toml");
 }

@@ -815,7 +815,7 @@ impl Trainer {
             "reward_cost": cost,
             "reward_team": team_reward,
             "task": env.task().name(),
-            "world": self.world.file.display().to_string(),
+            "world": crate::io::card_path(&self.world.file),
             "world_hash": self.world.hash,
             "seed": self.cfg.seed,
             "code_commit": code_commit(),
