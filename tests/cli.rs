@@ -361,8 +361,9 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         }
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
     };
-    let s = run(
-        &[
+    // the SGM figures of the shipped pursuit model on a small grid, with a gradient and a probe state
+    let sgm_args = |gradient: &'static str, state: &'static str| {
+        [
             "sgm",
             "--model",
             "models/pursuit_open",
@@ -374,7 +375,15 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "40",
             "--seeds",
             "3",
-        ],
+            "--gradient",
+            gradient,
+            "--state",
+            state,
+        ]
+    };
+    // first with the defaults (the flags left off)
+    let s = run(
+        &sgm_args("map", "nearest")[..11],
         &[
             "arm.png",
             "arm.csv",
@@ -428,26 +437,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
     assert_eq!(filled, listed);
     // with the probe's state held the copied robots' seams drop out: less SGM than the map's, on the
     // same maps, and the summary says which gradient it took
-    let args = |gradient: &'static str, state: &'static str| {
-        [
-            "sgm",
-            "--model",
-            "models/pursuit_open",
-            "--world",
-            "worlds/pursuit_open.toml",
-            "--step",
-            "20",
-            "--grid",
-            "40",
-            "--seeds",
-            "3",
-            "--gradient",
-            gradient,
-            "--state",
-            state,
-        ]
-    };
-    let held = run(&args("state-held", "nearest"), &["sgm.csv"]);
+    let held = run(&sgm_args("state-held", "nearest"), &["sgm.csv"]);
     assert_eq!(held["gradient"], "state-held");
     assert_eq!(s["gradient"], "map");
     assert_eq!(held["min"], s["min"]);
@@ -456,8 +446,8 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         "{held} {s}"
     );
     // a state that is the same everywhere has no seams: both gradients agree
-    let fixed = run(&args("map", "fixed"), &["sgm.csv"]);
-    let fixed_held = run(&args("state-held", "fixed"), &["sgm.csv"]);
+    let fixed = run(&sgm_args("map", "fixed"), &["sgm.csv"]);
+    let fixed_held = run(&sgm_args("state-held", "fixed"), &["sgm.csv"]);
     assert_eq!(fixed["over_seeds"], fixed_held["over_seeds"]);
     let s = run(
         &[

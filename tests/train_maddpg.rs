@@ -643,7 +643,7 @@ fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning
     let anchored = run("anchored", "q", 100.0);
     assert!(q > 4.0 * clone, "clone {clone}, q {q}");
     assert!(anchored < 0.5 * q, "anchored {anchored}, q {q}");
-    // an unknown objective is refused with the field named
+    // an unknown objective is refused, naming the file, the value and the choices
     let c = tiny_config(
         dir.path(),
         "bad.toml",
@@ -651,7 +651,10 @@ fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning
         1,
     );
     let err = Trainer::new(&c).err().expect("must fail").to_string();
-    assert!(err.contains("actor") || err.contains("greedy"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("greedy") && err.contains("`q`"),
+        "{err}"
+    );
 }
 
 #[test]
