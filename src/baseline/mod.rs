@@ -265,7 +265,8 @@ impl BaselineConfig {
 
     /// Parse TOML text; `path` names it in errors (which name the table, the key and the line).
     pub fn from_toml(text: &str, path: &Path) -> Result<BaselineConfig> {
-        let cfg: BaselineConfig = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
+        let cfg: BaselineConfig =
+            toml::from_str(text).map_err(|e| crate::io::toml_error(path, text, &e))?;
         cfg.validate(path)?;
         Ok(cfg)
     }
@@ -625,40 +626,4 @@ pub(crate) fn check_range(
             format!("must be in [{lo}, {hi}], got {v}"),
         ))
     }
-}
-
-/// A TOML error as an input error naming the file, the table and line, and the key.
-fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
-    let msg = e.message().to_string();
-    let Some(span) = e.span() else {
-        return Error::input(path, "toml", "toml", msg);
-    };
-    let at = span.start.min(text.len());
-    let line_no = text[..at].matches('\n').count() + 1;
-    let line_start = text[..at].rfind('\n').map_or(0, |k| k + 1);
-    let line = text[line_start..].lines().next().unwrap_or("");
-    // the table the line belongs to: the last `[header]` above it
-    let table = text[..line_start]
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('[') && l.ends_with(']'))
-        .map(|l| l.to_string());
-    // the key: a backquoted name in the message (unknown field), else what stands before `=` on the line
-    let key = msg
-        .split('`')
-        .nth(1)
-        .filter(|_| msg.starts_with("unknown field"))
-        .map(str::to_string)
-        .or_else(|| {
-            line.split_once('=')
-                .map(|(k, _)| k.trim().to_string())
-                .filter(|k| !k.is_empty() && !k.starts_with('['))
-        })
-        .unwrap_or_else(|| "toml".to_string());
-    let ctx = match table {
-        Some(t) => format!("{t} line {line_no}"),
-        None => format!("line {line_no}"),
-    };
-    Error::input(path, ctx, key, msg)
 }

@@ -201,25 +201,6 @@ impl Controller for FixedChannels {
     }
 }
 
-/// A TOML error as a one-line input error naming the file, the line and the key there.
-fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
-    let (context, field) = match e.span() {
-        Some(span) => {
-            let line = text[..span.start.min(text.len())].matches('\n').count();
-            let key = text
-                .lines()
-                .nth(line)
-                .and_then(|l| l.split_once('='))
-                .map(|(k, _)| k.trim().to_string())
-                .filter(|k| !k.is_empty())
-                .unwrap_or_else(|| "config".into());
-            (format!("line {}", line + 1), key)
-        }
-        None => ("toml".into(), "config".into()),
-    };
-    Error::input(path, context, field, e.message().to_string())
-}
-
 /// `p` relative to `base` unless absolute.
 fn resolve(base: &Path, p: &Path) -> PathBuf {
     if p.is_absolute() {
@@ -251,7 +232,8 @@ impl Study {
     /// references' models and fixed channels, the metrics. Errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self> {
         let text = crate::io::read_text(path)?;
-        let cfg: AblationConfig = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
+        let cfg: AblationConfig =
+            toml::from_str(&text).map_err(|e| crate::io::toml_error(path, &text, &e))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let bad = |field: &str, msg: String| Error::input(path, "ablation", field, msg);
         let base_path = resolve(dir, &cfg.base);

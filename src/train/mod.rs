@@ -150,8 +150,7 @@ impl TrainConfig {
     /// Load a config file.
     pub fn load(path: &Path) -> Result<Self> {
         let text = read_text(path)?;
-        toml::from_str(&text)
-            .map_err(|e| Error::input(path, "toml", "config", e.message().to_string()))
+        toml::from_str(&text).map_err(|e| crate::io::toml_error(path, &text, &e))
     }
 }
 

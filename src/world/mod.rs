@@ -240,20 +240,8 @@ impl World {
 
     /// Parse a world from TOML text; `path` names it in errors and anchors relative robot paths.
     pub fn from_str(text: &str, path: &Path) -> Result<World> {
-        let spec: WorldFile = toml::from_str(text).map_err(|e| {
-            let msg = e.message().to_string();
-            let line = e
-                .span()
-                .map(|s| {
-                    text.as_bytes()[..s.start.min(text.len())]
-                        .iter()
-                        .filter(|&&b| b == b'\n')
-                        .count()
-                        + 1
-                })
-                .unwrap_or(0);
-            Error::input(path, format!("line {line}"), "toml", msg)
-        })?;
+        let spec: WorldFile =
+            toml::from_str(text).map_err(|e| crate::io::toml_error(path, text, &e))?;
         let hash = hex(&Sha256::digest(text.as_bytes()));
         Self::from_spec(spec, path, hash)
     }
