@@ -683,3 +683,34 @@ fn a_card_names_its_world_from_the_current_directory_without_dot_dots() {
     let outside = std::path::Path::new("/definitely/not/here/../there/w.toml");
     assert_eq!(card_path(outside), "/definitely/not/there/w.toml");
 }
+
+#[test]
+fn a_training_config_with_a_bad_value_names_the_file_the_line_and_the_key() {
+    let dir = common::tempdir();
+    let cfg = tiny_config(dir.path(), "bad.toml", "", 1);
+    // the top-level `episodes` only (not `decay_episodes`)
+    let text: String = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("episodes =") {
+                "episodes = \"many\"\n".to_string()
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    std::fs::write(&cfg, &text).unwrap();
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("episodes ="))
+        .unwrap()
+        + 1;
+    let err = Trainer::new(&cfg).err().expect("must fail").to_string();
+    assert!(
+        err.contains("bad.toml")
+            && err.contains(&format!("line {line}"))
+            && err.contains("episodes"),
+        "{err}"
+    );
+}
