@@ -20,13 +20,14 @@ fn model_dirs(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
 
 /// The world each top-level model directory is evaluated in (its README's); the directories nested in it
 /// (earlier snapshots, ablation runs) use the same one.
-const WORLDS: [(&str, &str); 7] = [
+const WORLDS: [(&str, &str); 8] = [
     ("assembly", "star_assembly.toml"),
     ("assembly_from_rule", "star_assembly.toml"),
     ("pursuit_open", "pursuit_open.toml"),
     ("pursuit_open_body", "pursuit_open_body.toml"),
     ("pursuit_open_turn01", "pursuit_open_turn01.toml"),
     ("pursuit_open_turn0", "pursuit_open.toml"),
+    ("pursuit_open_turn005", "pursuit_open.toml"),
     ("pursuit_walled", "pursuit_walled.toml"),
 ];
 
