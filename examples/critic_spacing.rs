@@ -22,7 +22,7 @@ fn check(world: &World, dir: &str) -> Result<String> {
         let r_avoid = task.r_avoid();
         let mut rule: Box<dyn Controller> =
             swarmlens::control::builtin("meanshift", 0, seed, None)?;
-        let (mut obs, mut rows) = (Vec::new(), Vec::new());
+        let (mut obs, mut nb) = (Vec::new(), Vec::new());
         for step in 0..200 {
             let k = env.members(0).len();
             let mut a = vec![0.0f32; 2 * k];
@@ -30,28 +30,19 @@ fn check(world: &World, dir: &str) -> Result<String> {
             if step % 20 == 19 {
                 env.observe(0, &mut obs);
                 let d = env.obs_len();
-                let pos = env.sim().positions();
+                let snap = env.snapshot();
+                let view = snap.view(env.sim().arena());
                 for i in 0..k {
-                    let Some((j, dist)) = (0..k)
-                        .filter(|&j| j != i)
-                        .map(|j| (j, env.sim().arena().distance(pos[i], pos[j])))
-                        .min_by(|x, y| x.1.total_cmp(&y.1))
-                    else {
+                    // the nearest neighbour by the task's own query
+                    view.nearest(view.positions[i], Some(0), Some(i), 1, r_avoid, &mut nb);
+                    let Some(j) = nb.first().filter(|n| n.dist > 0.0 && n.dist < r_avoid) else {
                         continue;
                     };
-                    if dist >= r_avoid || dist <= 0.0 {
-                        continue;
-                    }
-                    let u = [
-                        ((pos[i][0] - pos[j][0]) / dist) as f32,
-                        ((pos[i][1] - pos[j][1]) / dist) as f32,
-                    ];
-                    rows.clear();
-                    for s in [1.0f32, -1.0] {
-                        rows.extend_from_slice(&obs[i * d..(i + 1) * d]);
-                        rows.extend_from_slice(&[s * u[0], s * u[1]]);
-                    }
-                    let q = policy.critic.forward_rows(&rows, 2)?;
+                    // away from the neighbour: against its relative position
+                    let u = [(-j.delta[0] / j.dist) as f32, (-j.delta[1] / j.dist) as f32];
+                    let o = &obs[i * d..(i + 1) * d];
+                    let two: Vec<f32> = o.iter().chain(o).copied().collect();
+                    let q = policy.q(&two, &[u[0], u[1], -u[0], -u[1]], 2)?;
                     n += 1;
                     away += usize::from(q[0] > q[1]);
                     q_away += q[0] as f64;

@@ -317,3 +317,29 @@ fn the_shipped_models_give_the_previous_values_on_probe_observations() {
     );
     assert!(e < 1e-5, "pursuit prey actor: {e}");
 }
+
+#[test]
+fn the_critic_of_any_action_is_the_critic_value_at_the_actors_action_and_depends_on_it() {
+    let root = common::root();
+    let w = swarmlens::world::World::load(root.join("worlds/star_assembly.toml")).unwrap();
+    let m = Model::load(root.join("models/assembly")).unwrap();
+    let mut env = Env::new(&w, 3).unwrap();
+    let policy = m.for_team(&env, 0).unwrap();
+    let mut obs = Vec::new();
+    env.observe(0, &mut obs);
+    let rows = env.members(0).len();
+    let pi = policy.act(&obs, rows).unwrap();
+    // Q(o, pi(o)) through q is the value, bit for bit
+    assert_eq!(
+        policy.q(&obs, &pi, rows).unwrap(),
+        policy.value(&obs, rows).unwrap()
+    );
+    // another action, another value
+    let flipped: Vec<f32> = pi.iter().map(|a| -a).collect();
+    assert_ne!(
+        policy.q(&obs, &flipped, rows).unwrap(),
+        policy.value(&obs, rows).unwrap()
+    );
+    // a wrong number of action values is an error, not a panic
+    assert!(policy.q(&obs, &pi[1..], rows).is_err());
+}

@@ -211,8 +211,16 @@ impl TeamPolicy {
     pub fn value(&self, obs: &[f32], rows: usize) -> Result<Vec<f32>> {
         let o = self.masked(obs);
         let a = self.actor.forward_rows(&o, rows)?;
+        self.q_masked(&o, &a, rows)
+    }
+    /// `Q(o, a)` of any actions `act` (one row of the action width per observation), observations masked
+    /// first.
+    pub fn q(&self, obs: &[f32], act: &[f32], rows: usize) -> Result<Vec<f32>> {
+        self.q_masked(&self.masked(obs), act, rows)
+    }
+    fn q_masked(&self, obs: &[f32], act: &[f32], rows: usize) -> Result<Vec<f32>> {
         let (d, k) = (self.actor.spec.input, self.actor.spec.output);
-        self.critic.forward_rows_concat(&[(&o, d), (&a, k)], rows)
+        self.critic.forward_rows_concat(&[(obs, d), (act, k)], rows)
     }
 }
 

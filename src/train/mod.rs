@@ -107,16 +107,17 @@ pub struct TrainConfig {
     /// a snapshot on validation seeds afterwards); 0 or absent: none.
     #[serde(default)]
     pub snapshot_every: u64,
-    /// Behaviour cloning of a rule-based controller by one learning team (absent: none); see
-    /// [`ImitateConfig`].
+    /// One learning team acting with a rule-based controller and learning from its transitions (absent:
+    /// none); see [`ImitateConfig`].
     #[serde(default)]
     pub imitate: Option<ImitateConfig>,
 }
 
 /// `[imitate]`: one learning team acts with a rule-based controller instead of its actor (plus the
-/// exploration's Gaussian noise, no random actions), its actor is fitted to the actions it took
-/// ([`Learner::update_imitation`]) and its critic learns by TD, so that the run's model is the controller
-/// distilled into the team's networks, with a critic that evaluates it: a starting point for `init`.
+/// exploration's Gaussian noise, no random actions) and its critic learns by TD. Its actor is fitted to the
+/// actions it took ([`Learner::update_imitation`], `actor = "clone"`), so that the run's model is the
+/// controller distilled into the team's networks with a critic that evaluates it (a starting point for
+/// `init`), or trained on them by TD3+BC (`actor = "q"`, see [`ImitateActor`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImitateConfig {
