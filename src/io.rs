@@ -100,21 +100,38 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         return Error::input(path, "toml", "toml", msg);
     };
     let at = span.start.min(text.len());
-    let line_no = text[..at].matches('\n').count() + 1;
+    let mut line_no = text[..at].matches('\n').count() + 1;
     let line_start = text[..at].rfind('\n').map_or(0, |k| k + 1);
-    let line = text[line_start..].lines().next().unwrap_or("");
-    // the table the line belongs to: the last `[header]` above it
+    let mut line = text[line_start..].lines().next().unwrap_or("");
+    // the table the line belongs to: the line itself when it is a `[header]`, else the last one above it
     let table = text[..line_start]
         .lines()
+        .chain(std::iter::once(line))
         .rev()
         .map(str::trim)
         .find(|l| l.starts_with('[') && l.ends_with(']'))
         .map(|l| l.to_string());
-    // the key: a backquoted name in the message (unknown field), else what stands before `=` on the line
+    // A table read through a tagged enum (`kind = ...`) is buffered before it is checked, so a wrong value
+    // inside it is reported at the table's header without its key: find the one entry of the table (up
+    // to the next header) whose value is what the message says was found.
+    if line.trim_start().starts_with('[') {
+        let body = &text[line_start..];
+        let end = body
+            .lines()
+            .skip(1)
+            .position(|l| l.trim_start().starts_with('['))
+            .map_or(body.lines().count(), |k| k + 1);
+        let table_text: Vec<&str> = body.lines().take(end).collect();
+        if let Some((k, l)) = entry_with_found_value(&table_text, &msg) {
+            line_no += k;
+            line = l;
+        }
+    }
+    // the key: a backquoted name in the message (unknown or missing field), else what stands before `=`
     let key = msg
         .split('`')
         .nth(1)
-        .filter(|_| msg.starts_with("unknown field"))
+        .filter(|_| msg.starts_with("unknown field") || msg.starts_with("missing field"))
         .map(str::to_string)
         .or_else(|| {
             line.split_once('=')
@@ -127,4 +144,63 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         None => format!("line {line_no}"),
     };
     Error::input(path, ctx, key, msg)
+}
+
+/// In `table` (a table's lines, header first), the entry whose value is the one an `invalid type` or
+/// `invalid value` message says it found (`string "x"`, `integer `3``, `floating point `1.5``,
+/// `boolean `true``, `sequence`, `map`): its line offset in the table and the line, when exactly one
+/// entry matches.
+fn entry_with_found_value<'a>(table: &[&'a str], msg: &str) -> Option<(usize, &'a str)> {
+    let found = msg
+        .strip_prefix("invalid type: ")
+        .or_else(|| msg.strip_prefix("invalid value: "))?
+        .split(", expected")
+        .next()?;
+    let quoted = |s: &str| s.split('`').nth(1).map(str::to_string);
+    let matches = |value: &str| -> bool {
+        // the value without a trailing comment (a `#` inside a string is kept: only a lone one is cut)
+        let v = match value.find(" #") {
+            Some(k) if !value.starts_with('"') && !value.starts_with('\'') => value[..k].trim(),
+            _ => value.trim(),
+        };
+        if let Some(s) = found.strip_prefix("string ") {
+            let want = s.trim_matches('"');
+            return match v.chars().next() {
+                Some(q @ ('"' | '\'')) => v[1..].split(q).next() == Some(want),
+                _ => false,
+            };
+        }
+        if found.starts_with("integer") {
+            return quoted(found).is_some_and(|n| v.replace('_', "") == n);
+        }
+        if found.starts_with("floating point") {
+            let want = quoted(found).and_then(|n| n.parse::<f64>().ok());
+            let got = v.replace('_', "").parse::<f64>().ok();
+            return want.is_some() && want == got;
+        }
+        if found.starts_with("boolean") {
+            return quoted(found).is_some_and(|b| v == b);
+        }
+        match found {
+            "sequence" => v.starts_with('['),
+            "map" => v.starts_with('{'),
+            _ => false,
+        }
+    };
+    let mut hit = None;
+    for (k, &l) in table.iter().enumerate().skip(1) {
+        let t = l.trim_start();
+        if t.starts_with('#') || t.starts_with('[') {
+            continue;
+        }
+        if let Some((_, value)) = t.split_once('=') {
+            if matches(value.trim()) {
+                if hit.is_some() {
+                    return None;
+                }
+                hit = Some((k, l));
+            }
+        }
+    }
+    hit
 }

@@ -195,6 +195,64 @@ fn bad_input_is_one_line_on_stderr_and_exit_code_2_without_partial_output() {
 }
 
 #[test]
+fn a_bad_value_in_a_tagged_table_names_its_table_line_and_key() {
+    // `[task]` and `[arena]` are read through their `kind`, which hides the key from the TOML parser's
+    // own error: the message must still name the table, the entry's line and the key.
+    let dir = common::tempdir();
+    let o = dir.path().join("o");
+    let star = std::fs::read_to_string(common::root().join("worlds/star_assembly.toml")).unwrap();
+    let line_of =
+        |text: &str, start: &str| text.lines().position(|l| l.starts_with(start)).unwrap() + 1;
+    for (from, to, key) in [
+        ("r_sense = 0.4", "r_sense = \"far\"", "r_sense"),
+        ("n_cells = 80", "n_cells = 8.5", "n_cells"),
+        ("half_width = 2.4", "half_width = [2.4]", "half_width"),
+    ] {
+        assert!(star.contains(from), "{from}");
+        let text = star.replacen(from, to, 1);
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(&bad, &text).unwrap();
+        let table = if key == "half_width" {
+            "[arena]"
+        } else {
+            "[task]"
+        };
+        let want = format!("{table} line {}: {key}:", line_of(&text, to));
+        assert_bad_input(
+            &[
+                "sim",
+                "--world",
+                bad.to_str().unwrap(),
+                "--out",
+                o.to_str().unwrap(),
+            ],
+            &want,
+        );
+    }
+    let text: String = star
+        .lines()
+        .filter(|l| !l.starts_with("shape ="))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let bad = dir.path().join("missing.toml");
+    std::fs::write(&bad, &text).unwrap();
+    let want = format!(
+        "[task] line {}: shape: missing field",
+        line_of(&text, "[task]")
+    );
+    assert_bad_input(
+        &[
+            "sim",
+            "--world",
+            bad.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+        ],
+        &want,
+    );
+}
+
+#[test]
 fn obs_prints_the_layout_as_a_list_of_index_name_group() {
     let out = swarmlens(&[
         "obs",
