@@ -1,13 +1,16 @@
 //! The `swarmlens` command line. Errors: one line on stderr, exit code 2.
-use clap::Parser;
 
 fn main() {
-    let cli = match swarmlens::cli::Cli::try_parse() {
+    let cli = match swarmlens::cli::parse() {
         Ok(c) => c,
-        Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
+        Err(e) if !e.use_stderr() => {
+            // --help, --version
             let _ = e.print();
-            std::process::exit(code);
+            std::process::exit(0);
+        }
+        Err(e) => {
+            eprintln!("{}", swarmlens::cli::parse_error_line(&e));
+            std::process::exit(2);
         }
     };
     if let Err(e) = swarmlens::cli::run(cli) {

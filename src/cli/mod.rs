@@ -108,6 +108,63 @@ pub enum Command {
     Bench(bench::BenchArgs),
 }
 
+/// The command line's parser: [`Cli`] with negative numbers taken as values by every option that takes
+/// one, so that `--steps -5` is refused as a bad value of `--steps` rather than read as an unknown flag.
+pub fn command() -> clap::Command {
+    fn negative_values(c: clap::Command) -> clap::Command {
+        c.mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+        .mut_subcommands(negative_values)
+    }
+    negative_values(<Cli as clap::CommandFactory>::command())
+}
+
+/// Parse the process's arguments with [`command`]: `Err` is clap's error (help and version included).
+pub fn parse() -> std::result::Result<Cli, clap::Error> {
+    use clap::FromArgMatches;
+    command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m))
+}
+
+/// A command-line parse error as one line: clap's message without the usage and the `--help` hint that
+/// follow it, its continuation lines (the missing arguments, the possible values, a tip) joined to it.
+pub fn parse_error_line(e: &clap::Error) -> String {
+    e.render()
+        .to_string()
+        .lines()
+        .take_while(|l| !l.starts_with("Usage:"))
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `Err` naming the flag `--name` unless `values` (a list of `tune-baselines`' starting grid) is not empty,
+/// increasing and above `min` (or equal to it, with `min_allowed`).
+fn grid_list(name: &str, values: &[f64], min: f64, min_allowed: bool) -> Result<()> {
+    let bad = |msg: String| Error::input(format!("--{name}"), "command line", name, msg);
+    if values.is_empty() {
+        return Err(bad("needs at least one value".into()));
+    }
+    if let Some(v) = values
+        .iter()
+        .find(|&&v| v < min || (v == min && !min_allowed))
+    {
+        let op = if min_allowed { ">=" } else { ">" };
+        return Err(bad(format!("{v} is not {op} {min}")));
+    }
+    if values.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(bad(format!("{values:?} is not increasing")));
+    }
+    Ok(())
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -168,9 +225,19 @@ pub fn run(cli: Cli) -> Result<()> {
             let mut s = tune::TuneSettings::default();
             if let Some(g) = gains {
                 s.grid.gains = tune::parse_list("gains", &g)?;
+                grid_list("gains", &s.grid.gains, 0.0, true)?;
             }
             if let Some(r) = radii {
                 s.grid.radii = tune::parse_list("radii", &r)?;
+                grid_list("radii", &s.grid.radii, 0.0, false)?;
+            }
+            if steps == Some(0) {
+                return Err(Error::input(
+                    "--steps",
+                    "command line",
+                    "steps",
+                    "must be > 0",
+                ));
             }
             if let Some(x) = seeds {
                 s.seeds = tune::parse_seeds(&x)?;
