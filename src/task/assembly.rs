@@ -186,10 +186,20 @@ impl Assembly {
             ("max_rotation", spec.max_rotation),
             ("spacing_shaping", spec.spacing_shaping),
             ("spacing_cost", spec.spacing_cost),
+            ("shaping", spec.shaping),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
             }
+        }
+        if !(spec.shaping_gamma.is_finite() && (0.0..=1.0).contains(&spec.shaping_gamma)) {
+            return Err(bad(
+                "shaping_gamma",
+                format!("must be in [0, 1], got {}", spec.shaping_gamma),
+            ));
+        }
+        if spec.episode_steps == 0 {
+            return Err(bad("episode_steps", "must be > 0".into()));
         }
         if !(spec.team_reward.is_finite() && (0.0..=1.0).contains(&spec.team_reward)) {
             return Err(bad(

@@ -101,6 +101,26 @@ pub const METRICS: [&str; 8] = [
 impl Pursuit {
     /// Bind to the teams of a world.
     pub fn new(spec: PursuitSpec, teams: &[String], file: &std::path::Path) -> Result<Self> {
+        let bad = |field: &str, msg: String| Error::input(file, "task", field, msg);
+        if !(spec.fov_radius.is_finite() && spec.fov_radius > 0.0) {
+            return Err(bad(
+                "fov_radius",
+                format!("must be finite and > 0, got {}", spec.fov_radius),
+            ));
+        }
+        for (f, v) in [
+            ("catch_reward", spec.catch_reward),
+            ("energy_thrust", spec.energy_thrust),
+            ("energy_turn", spec.energy_turn),
+            ("wall_penalty", spec.wall_penalty),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(f, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        if spec.episode_steps == 0 {
+            return Err(bad("episode_steps", "must be > 0".into()));
+        }
         let find = |n: &str| teams.iter().position(|t| t == n);
         let predator = find(&spec.predator_team);
         let prey = find(&spec.prey_team);

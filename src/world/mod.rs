@@ -307,6 +307,13 @@ impl World {
                 format!("must be in 1..=64, got {}", ph.solver_iterations),
             ));
         }
+        if spec.populations.is_empty() {
+            return Err(bad(
+                "population",
+                "count",
+                "the world has no [[population]]: nothing to simulate".into(),
+            ));
+        }
         let base = path.parent().unwrap_or(Path::new("."));
         let mut teams: Vec<String> = Vec::new();
         let mut populations = Vec::new();
@@ -318,6 +325,13 @@ impl World {
             let ctx = format!("population {} ({})", i, p.name);
             if p.team.is_empty() {
                 return Err(bad(&ctx, "team", "must not be empty".into()));
+            }
+            if p.count == 0 {
+                return Err(bad(
+                    &ctx,
+                    "count",
+                    "must be at least 1 (leave an empty population out)".into(),
+                ));
             }
             if p.count > 100_000 {
                 return Err(bad(
