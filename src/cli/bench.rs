@@ -66,6 +66,20 @@ pub fn shipped_worlds() -> Result<Vec<PathBuf>> {
 
 /// Run `swarmlens bench`.
 pub fn run(a: &BenchArgs) -> Result<()> {
+    for (name, v) in [
+        ("steps", a.steps as usize),
+        ("threads", a.threads.unwrap_or(1)),
+        ("envs_per_thread", a.envs_per_thread),
+    ] {
+        if v == 0 {
+            return Err(Error::input(
+                format!("--{}", name.replace('_', "-")),
+                "command line",
+                name,
+                "must be > 0",
+            ));
+        }
+    }
     let worlds = if a.world.is_empty() {
         shipped_worlds()?
     } else {

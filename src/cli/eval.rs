@@ -61,6 +61,33 @@ pub fn run_episodes_with(
         Vec<Box<dyn crate::control::Controller>>,
     ) -> Result<Vec<Box<dyn crate::control::Controller>>>,
 ) -> Result<(Vec<String>, Curves, Env)> {
+    if a.episodes == 0 {
+        return Err(Error::input(
+            "--episodes",
+            "command line",
+            "episodes",
+            "must be > 0",
+        ));
+    }
+    if a.steps == Some(0) {
+        return Err(Error::input(
+            "--steps",
+            "command line",
+            "steps",
+            "must be > 0",
+        ));
+    }
+    if a.seed.checked_add(a.episodes - 1).is_none() {
+        return Err(Error::input(
+            "--seed",
+            "command line",
+            "seed",
+            format!(
+                "{} + {} episodes runs past the largest seed",
+                a.seed, a.episodes
+            ),
+        ));
+    }
     let mut world = World::load(&a.world)?;
     if let Some(t) = &a.without_team {
         if world.team_index(t).is_none() {
@@ -88,14 +115,6 @@ pub fn run_episodes_with(
         .map(|s| s.to_string())
         .collect();
     let steps = a.steps.unwrap_or_else(|| env.task().episode_steps());
-    if a.episodes == 0 {
-        return Err(Error::input(
-            "--episodes",
-            "command line",
-            "episodes",
-            "must be > 0",
-        ));
-    }
     let mut curves = Vec::new();
     for k in 0..a.episodes {
         env.reset(a.seed + k)?;

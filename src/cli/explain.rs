@@ -204,6 +204,14 @@ struct Setup {
 fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
     let mut world = World::load(a.world_path()?)?;
     if let Some(t) = &a.without_team {
+        if world.team_index(t).is_none() {
+            return Err(Error::input(
+                "--without-team",
+                "command line",
+                "without_team",
+                format!("unknown team {t:?} (teams: {})", world.teams.join(", ")),
+            ));
+        }
         world = world.without_team(t);
     }
     for c in &a.counts {
@@ -252,14 +260,19 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
                 format!("{o:?} is not PATTERN=VALUE"),
             )
         })?;
-        let v: f32 = v.trim().parse().map_err(|_| {
-            Error::input(
-                "--override",
-                "command line",
-                k,
-                format!("{v:?} is not a number"),
-            )
-        })?;
+        let v: f32 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|x: &f32| x.is_finite())
+            .ok_or_else(|| {
+                Error::input(
+                    "--override",
+                    "command line",
+                    k,
+                    format!("{v:?} is not a finite number"),
+                )
+            })?;
         overrides.push((k.trim().to_string(), v));
     }
     env.set_obs_settings(ObsSettings {
@@ -302,9 +315,12 @@ fn channel(a: &ExplainArgs, s: &Setup) -> Result<ArmOutput> {
     if a.channel == "critic" {
         return Ok(ArmOutput::Critic);
     }
-    Ok(ArmOutput::Channel(
-        s.env.action_layout(s.team).index(&a.channel)?,
-    ))
+    let index = s
+        .env
+        .action_layout(s.team)
+        .index(&a.channel)
+        .map_err(|e| on_flag("channel", &a.channel, e))?;
+    Ok(ArmOutput::Channel(index))
 }
 
 /// `Err` naming the flag `--name` unless `v` is finite and > 0.
@@ -321,22 +337,126 @@ fn positive(name: &str, v: f64) -> Result<()> {
     }
 }
 
+/// `Err` naming the flag `--name` unless `v` is finite and >= 0.
+fn non_negative(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::input(
+            format!("--{name}"),
+            "command line",
+            name,
+            format!("must be finite and >= 0, got {v}"),
+        ))
+    }
+}
+
+/// An error about `value` of the flag `--name`, with the message of `e` (which did not name the flag).
+fn on_flag(name: &str, value: &str, e: Error) -> Error {
+    let message = match e {
+        Error::Input { message, .. } => message,
+        other => other.to_string(),
+    };
+    let message = if message.contains(value) {
+        message
+    } else {
+        format!("{value:?}: {message}")
+    };
+    Error::input(
+        format!("--{}", name.replace('_', "-")),
+        "command line",
+        name,
+        message,
+    )
+}
+
+/// The first step of the Voronoi figures' steady window (steps 80 to 120).
+const STEADY_FROM: u64 = 80;
+
+/// Refuse bad flag values before anything is written; every error names its flag.
+fn check_args(a: &ExplainArgs) -> Result<()> {
+    let zero = |name: &str| {
+        Error::input(
+            format!("--{}", name.replace('_', "-")),
+            "command line",
+            name,
+            "must be > 0",
+        )
+    };
+    positive("band", a.band)?;
+    positive("ratio", a.ratio)?;
+    non_negative("noise", a.noise)?;
+    non_negative("impulse", a.impulse)?;
+    if a.grid == 0 {
+        return Err(zero("grid"));
+    }
+    if a.seeds == 0 {
+        return Err(zero("seeds"));
+    }
+    let runs_seeds = matches!(
+        a.what,
+        What::Sgm | What::Voronoi | What::Critic | What::Fig5f
+    );
+    if runs_seeds && a.seed.checked_add(a.seeds - 1).is_none() {
+        return Err(Error::input(
+            "--seed",
+            "command line",
+            "seed",
+            format!("{} + {} seeds runs past the largest seed", a.seed, a.seeds),
+        ));
+    }
+    parse_steps(&a.step)?;
+    a.state.parse::<ProbeState>()?;
+    if let Some(p) = a.pairs {
+        positive("pairs", p)?;
+    }
+    match a.what {
+        What::Voronoi | What::Fig5f if a.steps < STEADY_FROM => Err(Error::input(
+            "--steps",
+            "command line",
+            "steps",
+            format!(
+                "must be at least {STEADY_FROM} (the steady window starts at step {STEADY_FROM}), got {}",
+                a.steps
+            ),
+        )),
+        What::Shap if a.mlp.is_none() && a.record_steps == 0 => Err(zero("record_steps")),
+        What::Shap if a.mlp.is_none() && a.background_rows == 0 => Err(zero("background_rows")),
+        _ => Ok(()),
+    }
+}
+
 /// Run `swarmlens explain`.
 pub fn run(a: &ExplainArgs) -> Result<()> {
-    positive("band", a.band)?;
+    check_args(a)?;
+    let existed = a.out.exists();
     create_dir(&a.out)?;
-    let summary = match a.what {
-        What::Arm | What::Sgm => arm_figure(a)?,
-        What::Voronoi => voronoi_figure(a)?,
-        What::Critic => critic_figure(a)?,
-        What::Fig5f => fig5f(a)?,
-        What::Confined => confined(a)?,
-        What::Shap => shap_figure(a)?,
-        What::Ablation => ablation(a)?,
+    let summary = match figure(a) {
+        Ok(s) => s,
+        Err(e) => {
+            // an output directory made by this run goes again if nothing was written to it
+            if !existed {
+                let _ = std::fs::remove_dir(&a.out);
+            }
+            return Err(e);
+        }
     };
     crate::io::write_json(a.out.join("summary.json"), &summary)?;
     println!("{summary}");
     Ok(())
+}
+
+/// The figure `a.what`: its files written, its summary returned.
+fn figure(a: &ExplainArgs) -> Result<serde_json::Value> {
+    match a.what {
+        What::Arm | What::Sgm => arm_figure(a),
+        What::Voronoi => voronoi_figure(a),
+        What::Critic => critic_figure(a),
+        What::Fig5f => fig5f(a),
+        What::Confined => confined(a),
+        What::Shap => shap_figure(a),
+        What::Ablation => ablation(a),
+    }
 }
 
 fn parse_steps(s: &str) -> Result<Vec<u64>> {
@@ -511,6 +631,14 @@ fn sgm_profile(a: &ExplainArgs, step: u64, profiles: &[Vec<f64>]) -> Result<serd
 fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     let step = *parse_steps(&a.step)?.first().unwrap_or(&80);
     let mut p = probe_at(a, a.seed, step)?;
+    if a.what == What::Sgm && predators(&p.snap, &p.s.env).len() < 2 {
+        return Err(Error::input(
+            a.world_path()?,
+            "populations",
+            "team",
+            "explain sgm needs at least two predators (the SGM is compared near their Voronoi boundary)",
+        ));
+    }
     write_atomic(a.out.join("arm.csv"), p.map.to_csv().as_bytes())?;
     let t = step as f64 * p.s.env.sim().physics().dt;
     draw(
@@ -748,6 +876,14 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     for k in 0..a.seeds {
         let seed = a.seed + k;
         let mut s = setup(a, seed)?;
+        if !matches!(s.env.task(), crate::task::Task::Assembly(_)) {
+            return Err(Error::input(
+                a.world_path()?,
+                "task",
+                "kind",
+                "the critic figure needs an assembly world (its statistics are inside vs outside the shape)",
+            ));
+        }
         let policy = s.model.for_team(&s.env, s.team)?;
         let mut ctls = controllers(a, &s, seed)?;
         let mut row = Vec::new();
@@ -769,11 +905,21 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
                 };
                 let map = arm(&s.env, &snap, &policy, &spec)?;
                 if t % every == 0 {
-                    if let (Some(st), Some(d)) = (
+                    match (
                         in_out_stats(&map, &snap),
                         top_cells_boundary_distance(&map, &snap),
                     ) {
-                        row.push([st[0], st[1], st[2], st[3], d]);
+                        (Some(st), Some(d)) => row.push([st[0], st[1], st[2], st[3], d]),
+                        _ => {
+                            return Err(Error::input(
+                                "--grid",
+                                "command line",
+                                "grid",
+                                format!(
+                                    "no cell of the {grid} x {grid} critic map at step {t} (seed {seed}) lies inside the shape: use a finer grid"
+                                ),
+                            ))
+                        }
                     }
                 }
                 if k == 0 && map_steps.contains(&t) {
@@ -858,19 +1004,39 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
     if args.overrides.is_empty() {
         args.overrides = vec!["pred*.d*=0".into()];
     }
-    let mut s = setup(&args, a.seed)?;
-    let hw = s.env.sim().arena().half_width();
-    if s.env.sim().arena().is_torus() {
+    let world = World::load(a.world_path()?)?;
+    if world.arena().is_torus() {
         return Err(Error::input(
-            a.world.clone().unwrap_or_default(),
+            a.world_path()?,
             "arena",
             "kind",
             "the confined analysis needs a walled arena",
         ));
     }
+    if !matches!(world.spec.task, Some(crate::task::TaskSpec::Pursuit(_))) {
+        return Err(Error::input(
+            a.world_path()?,
+            "task",
+            "kind",
+            "the confined analysis needs a pursuit world",
+        ));
+    }
+    let map_step = *parse_steps(&a.step)?.first().unwrap_or(&80);
+    if map_step > a.steps {
+        return Err(Error::input(
+            "--step",
+            "command line",
+            "step",
+            format!(
+                "the critic map's step {map_step} is after the run's last (--steps {})",
+                a.steps
+            ),
+        ));
+    }
+    let mut s = setup(&args, a.seed)?;
+    let hw = s.env.sim().arena().half_width();
     let policy = s.model.for_team(&s.env, s.team)?;
     let mut ctls = controllers(&args, &s, a.seed)?;
-    let map_step = *parse_steps(&a.step)?.first().unwrap_or(&80);
     let d = s.env.obs_len();
     let (mut above, mut total) = (0usize, 0usize);
     let mut csv = String::from("step,agent,critic,critic_at_wall\n");
@@ -964,7 +1130,11 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
 fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     use crate::explain::shap::{Background, Explainer, Method};
     use crate::policy::{Activation, Mlp};
-    let mut method: Method = a.method.parse::<Method>()?.with_seed(a.seed);
+    let mut method: Method = a
+        .method
+        .parse::<Method>()
+        .map_err(|e| on_flag("method", &a.method, e))?
+        .with_seed(a.seed);
     if let (Some(pairs), Method::Permutation(c)) = (a.pairs, &mut method) {
         c.pairs = pairs;
     }
@@ -972,8 +1142,12 @@ fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         if let Some(file) = &a.mlp {
             let spec = Mlp::spec_from_file(
                 file,
-                a.hidden_activation.parse::<Activation>()?,
-                a.output_activation.parse::<Activation>()?,
+                a.hidden_activation
+                    .parse::<Activation>()
+                    .map_err(|e| on_flag("hidden_activation", &a.hidden_activation, e))?,
+                a.output_activation
+                    .parse::<Activation>()
+                    .map_err(|e| on_flag("output_activation", &a.output_activation, e))?,
             )?;
             let mlp = Mlp::load(file, spec)?;
             let bpath = a.background.as_ref().ok_or_else(|| {
