@@ -151,7 +151,71 @@ impl TrainConfig {
     /// Load a config file.
     pub fn load(path: &Path) -> Result<Self> {
         let text = read_text(path)?;
-        toml::from_str(&text).map_err(|e| crate::io::toml_error(path, &text, &e))
+        let cfg: Self =
+            toml::from_str(&text).map_err(|e| crate::io::toml_error(path, &text, &e))?;
+        cfg.check(path)?;
+        Ok(cfg)
+    }
+
+    /// Refuse values no run can use (NaN, negative rates, a discount above 1, an empty layer); an error
+    /// names `path`, the table and the key.
+    fn check(&self, path: &Path) -> Result<()> {
+        let bad = |table: &str, field: &str, msg: String| Error::input(path, table, field, msg);
+        if self.episodes == 0 {
+            return Err(bad("train", "episodes", "must be > 0".into()));
+        }
+        if self.episode_steps == Some(0) {
+            return Err(bad("train", "episode_steps", "must be > 0".into()));
+        }
+        if self.buffer_size == 0 {
+            return Err(bad("train", "buffer_size", "must be > 0".into()));
+        }
+        if self.net.hidden.contains(&0) {
+            return Err(bad(
+                "[net]",
+                "hidden",
+                format!("layer widths must be > 0, got {:?}", self.net.hidden),
+            ));
+        }
+        let (l, x) = (&self.learn, &self.explore);
+        // (table, key, value, lowest allowed, highest allowed, lowest excluded)
+        let ranges = [
+            ("[learn]", "lr_actor", l.lr_actor, 0.0, f64::MAX, false),
+            ("[learn]", "lr_critic", l.lr_critic, 0.0, f64::MAX, false),
+            ("[learn]", "gamma", l.gamma, 0.0, 1.0, false),
+            ("[learn]", "tau", l.tau, 0.0, 1.0, false),
+            ("[learn]", "grad_clip", l.grad_clip, 0.0, f64::MAX, true),
+            (
+                "[learn]",
+                "weight_decay",
+                l.weight_decay,
+                0.0,
+                f64::MAX,
+                false,
+            ),
+            ("[learn]", "action_reg", l.action_reg, 0.0, f64::MAX, false),
+            ("[learn]", "bc_weight", l.bc_weight, 0.0, f64::MAX, false),
+            ("[explore]", "noise", x.noise, 0.0, f64::MAX, false),
+            ("[explore]", "random_start", x.random_start, 0.0, 1.0, false),
+            ("[explore]", "random_end", x.random_end, 0.0, 1.0, false),
+        ];
+        for (table, key, v, lo, hi, open) in ranges {
+            let ok = v.is_finite() && v <= hi && (v > lo || (v == lo && !open));
+            if !ok {
+                let range = match (open, hi == f64::MAX) {
+                    (true, true) => format!("> {lo}"),
+                    (false, true) => format!(">= {lo}"),
+                    (true, false) => format!("in ({lo}, {hi}]"),
+                    (false, false) => format!("in [{lo}, {hi}]"),
+                };
+                return Err(bad(
+                    table,
+                    key,
+                    format!("must be finite and {range}, got {v}"),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -837,20 +901,20 @@ pub fn code_commit() -> String {
 /// `DIR/checkpoint/` and the model in `DIR/model/`.
 pub fn run(config: &Path, out: &Path, resume: bool) -> Result<()> {
     let mut tr = Trainer::new(config)?;
-    create_dir(out)?;
     let ck = out.join("checkpoint");
+    if resume && !ck.join("counters.json").exists() {
+        return Err(Error::input(
+            &ck,
+            "checkpoint",
+            "counters.json",
+            "no checkpoint to resume from",
+        ));
+    }
+    create_dir(out)?;
     let log_path = out.join("log.csv");
     let names = tr.batch.envs[0].task().metric_names();
     let mut log = String::new();
     if resume {
-        if !ck.join("counters.json").exists() {
-            return Err(Error::input(
-                &ck,
-                "checkpoint",
-                "counters.json",
-                "no checkpoint to resume from",
-            ));
-        }
         tr.load_checkpoint(&ck)?;
         // keep the log rows up to the checkpoint
         if let Ok(old) = read_text(&log_path) {
@@ -970,13 +1034,32 @@ pub fn plot_log(log_csv: &Path, png: &Path) -> Result<()> {
         .enumerate()
         .filter_map(|(i, h)| h.strip_prefix("return_").map(|t| (i, t.to_string())))
         .collect();
+    // every row as long as the header and all numbers (a NaN the training wrote is a number here)
     let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse::<f64>().unwrap_or(f64::NAN))
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(k, l)| {
+            let at = format!("line {}", k + 2);
+            let values: Vec<&str> = l.split(',').collect();
+            if values.len() != header.len() {
+                return Err(Error::input(
+                    log_csv,
+                    at,
+                    "columns",
+                    format!("{} values, the header has {}", values.len(), header.len()),
+                ));
+            }
+            values
+                .iter()
+                .zip(&header)
+                .map(|(v, h)| {
+                    v.trim().parse::<f64>().map_err(|_| {
+                        Error::input(log_csv, &at, *h, format!("{v:?} is not a number"))
+                    })
+                })
                 .collect()
         })
-        .collect();
+        .collect::<Result<_>>()?;
     if rows.is_empty() || cols.is_empty() {
         return Err(Error::input(
             log_csv,
