@@ -612,3 +612,332 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         "model.json",
     );
 }
+
+#[test]
+fn a_bad_flag_value_names_the_flag_on_one_line_and_writes_nothing() {
+    let dir = common::tempdir();
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    let pursuit = ["--world", "worlds/pursuit_open.toml"];
+    let with = |head: &[&'static str], tail: &[&str]| -> Vec<String> {
+        head.iter()
+            .chain(tail)
+            .map(|s| s.to_string())
+            .chain(["--out".to_string(), o.to_string()])
+            .collect()
+    };
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        // clap's own errors: one line, a negative number a bad value rather than an unknown flag
+        (
+            with(&["sim"], &[pursuit[0], pursuit[1], "--steps", "-5"]),
+            "'--steps <STEPS>'",
+        ),
+        (
+            vec![
+                "sim".into(),
+                "--world".into(),
+                "worlds/pursuit_open.toml".into(),
+            ],
+            "--out <OUT>",
+        ),
+        (
+            with(
+                &["eval", "--model", "models/pursuit_open"],
+                &[pursuit[0], pursuit[1], "--episodes", "1", "--steps", "0"],
+            ),
+            "--steps",
+        ),
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[pursuit[0], pursuit[1], "--step", "2", "--grid", "0"],
+            ),
+            "--grid",
+        ),
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[
+                    pursuit[0],
+                    pursuit[1],
+                    "--step",
+                    "2",
+                    "--grid",
+                    "4",
+                    "--channel",
+                    "a_X",
+                ],
+            ),
+            "--channel",
+        ),
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[
+                    pursuit[0], pursuit[1], "--step", "2", "--grid", "4", "--noise", "nan",
+                ],
+            ),
+            "--noise",
+        ),
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[
+                    pursuit[0],
+                    pursuit[1],
+                    "--step",
+                    "2",
+                    "--grid",
+                    "4",
+                    "--override",
+                    "pred*.d*=nan",
+                ],
+            ),
+            "--override",
+        ),
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[
+                    pursuit[0],
+                    pursuit[1],
+                    "--step",
+                    "2",
+                    "--grid",
+                    "4",
+                    "--without-team",
+                    "wolves",
+                ],
+            ),
+            "--without-team",
+        ),
+        (
+            with(
+                &[
+                    "explain",
+                    "shap",
+                    "--mlp",
+                    "tests/data/shap/mlp10.safetensors",
+                ],
+                &["--method", "magic"],
+            ),
+            "--method",
+        ),
+        (
+            vec![
+                "bench".into(),
+                "--world".into(),
+                "worlds/pursuit_open.toml".into(),
+                "--steps".into(),
+                "5".into(),
+                "--threads".into(),
+                "0".into(),
+            ],
+            "--threads",
+        ),
+        (
+            vec![
+                "tune-baselines".into(),
+                "--model".into(),
+                "models/pursuit_open".into(),
+                pursuit[0].into(),
+                pursuit[1].into(),
+                "--out".into(),
+                dir.path().join("t.toml").to_str().unwrap().into(),
+                "--gains=-1".into(),
+                "--seeds".into(),
+                "1".into(),
+                "--steps".into(),
+                "2".into(),
+            ],
+            "--gains",
+        ),
+    ];
+    for (args, needle) in &cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_bad_input(&args, needle);
+        assert!(!out.exists(), "{args:?}: left {out:?} behind");
+    }
+    assert!(!dir.path().join("t.toml").exists());
+}
+
+#[test]
+fn explain_refuses_what_its_figure_cannot_use_before_writing_and_without_a_panic() {
+    let dir = common::tempdir();
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    let pursuit = [
+        "--model",
+        "models/pursuit_open",
+        "--world",
+        "worlds/pursuit_open.toml",
+    ];
+    let assembly = [
+        "--model",
+        "models/assembly",
+        "--world",
+        "worlds/star_assembly.toml",
+    ];
+    for (what, world, flags, needle) in [
+        // these panicked (an empty list of seeds, a window past the run's end)
+        (
+            "voronoi",
+            pursuit,
+            &["--seeds", "0", "--steps", "5"][..],
+            "--seeds",
+        ),
+        (
+            "voronoi",
+            pursuit,
+            &["--seeds", "1", "--steps", "5"][..],
+            "--steps",
+        ),
+        (
+            "fig5f",
+            pursuit,
+            &["--seeds", "1", "--steps", "5"][..],
+            "--steps",
+        ),
+        (
+            "critic",
+            assembly,
+            &["--seeds", "0", "--steps", "5", "--grid", "4"][..],
+            "--seeds",
+        ),
+        // these wrote some files, then failed on a figure with nothing to draw
+        (
+            "critic",
+            assembly,
+            &[
+                "--seeds", "1", "--steps", "5", "--step", "2,4", "--grid", "4",
+            ][..],
+            "--grid",
+        ),
+        (
+            "critic",
+            pursuit,
+            &[
+                "--seeds", "1", "--steps", "5", "--step", "2,4", "--grid", "30",
+            ][..],
+            "assembly world",
+        ),
+        (
+            "sgm",
+            assembly,
+            &[
+                "--seeds",
+                "1",
+                "--step",
+                "2",
+                "--grid",
+                "4",
+                "--channel",
+                "f_x",
+            ][..],
+            "two predators",
+        ),
+    ] {
+        let mut args = vec!["explain", what];
+        args.extend_from_slice(&world);
+        args.extend_from_slice(flags);
+        args.extend_from_slice(&["--out", o]);
+        assert_bad_input(&args, needle);
+        assert!(!out.exists(), "{args:?}: left {out:?} behind");
+    }
+}
+
+#[test]
+fn bad_values_in_worlds_training_configs_and_logs_name_the_file_and_the_key() {
+    let dir = common::tempdir();
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    let root = common::root();
+    let absolute = |text: &str| {
+        text.replace("\"../robots/", &format!("\"{}/robots/", root.display()))
+            .replace("\"shapes/", &format!("\"{}/worlds/shapes/", root.display()))
+    };
+    let pursuit =
+        absolute(&std::fs::read_to_string(root.join("worlds/pursuit_open.toml")).unwrap());
+    let star = absolute(&std::fs::read_to_string(root.join("worlds/star_assembly.toml")).unwrap());
+    for (k, (text, from, to, needle)) in [
+        (
+            &pursuit,
+            "count = 50",
+            "count = 0",
+            "population 1 (prey): count",
+        ),
+        (
+            &pursuit,
+            "fov_radius = 5.0",
+            "fov_radius = nan",
+            "task: fov_radius",
+        ),
+        (
+            &pursuit,
+            "catch_reward = 1.0",
+            "catch_reward = inf",
+            "task: catch_reward",
+        ),
+        (
+            &pursuit,
+            "episode_steps = 500",
+            "episode_steps = 0",
+            "task: episode_steps",
+        ),
+        (
+            &star,
+            "episode_steps = 300",
+            "episode_steps = 0",
+            "task: episode_steps",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        assert!(text.contains(from), "{from}");
+        let bad = dir.path().join(format!("world{k}.toml"));
+        std::fs::write(&bad, text.replacen(from, to, 1)).unwrap();
+        let w = bad.to_str().unwrap();
+        assert_bad_input(&["sim", "--world", w, "--steps", "2", "--out", o], needle);
+        assert!(!out.exists(), "{to}: left output behind");
+    }
+    // a training config: a NaN rate, a layer of width 0 (a panic before)
+    let train = std::fs::read_to_string(root.join("models/pursuit_open/train.toml"))
+        .unwrap()
+        .replace(
+            "\"../../worlds/pursuit_open.toml\"",
+            &format!("\"{}/worlds/pursuit_open.toml\"", root.display()),
+        )
+        .replace("episodes = 2000", "episodes = 1")
+        .replace("episode_steps = 500", "episode_steps = 2");
+    for (from, to, needle) in [
+        ("lr_actor = 1e-4", "lr_actor = nan", "[learn]: lr_actor"),
+        ("hidden = [64, 64, 64]", "hidden = [64, 0]", "[net]: hidden"),
+    ] {
+        assert!(train.contains(from), "{from}");
+        let cfg = dir.path().join("train.toml");
+        std::fs::write(&cfg, train.replacen(from, to, 1)).unwrap();
+        let c = cfg.to_str().unwrap();
+        assert_bad_input(&["train", "--config", c, "--out", o], needle);
+        assert!(!out.exists(), "{to}: left output behind");
+    }
+    // a learning curve from a log with a word where a number belongs
+    let log = dir.path().join("log.csv");
+    std::fs::write(
+        &log,
+        "episode,epsilon,updates,seconds,return_prey\n0,0.1,0,1.0,0.5\n1,abc,0,2.0,0.4\n",
+    )
+    .unwrap();
+    let png = dir.path().join("curve.png");
+    assert_bad_input(
+        &[
+            "curve",
+            "--log",
+            log.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ],
+        "line 3: epsilon",
+    );
+    assert!(!png.exists());
+}
