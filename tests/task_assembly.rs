@@ -439,3 +439,37 @@ fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() 
         .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
     assert!(bad.is_err_and(|e| e.to_string().contains("team_reward")));
 }
+
+#[test]
+fn a_missing_shape_file_is_the_worlds_error_naming_its_key() {
+    let star = std::fs::read_to_string(common::root().join("worlds/star_assembly.toml")).unwrap();
+    let file = common::root().join("worlds/inline_missing_shape.toml");
+    let cases = [
+        (
+            star.replacen("shapes/star.toml", "shapes/nope.toml", 1),
+            "shape",
+        ),
+        (
+            star.replacen(
+                "occupancy_factor = 0.5",
+                "train_shapes = [\"shapes/star.toml\", \"shapes/nope.toml\"]\noccupancy_factor = 0.5",
+                1,
+            ),
+            "train_shapes",
+        ),
+    ];
+    for (text, field) in cases {
+        assert_ne!(text, star);
+        let err = swarmlens::world::World::from_str(&text, &file)
+            .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()))
+            .err()
+            .expect("a missing shape file must fail")
+            .to_string();
+        assert!(
+            err.contains("inline_missing_shape.toml")
+                && err.contains(&format!("{field}:"))
+                && err.contains("nope.toml"),
+            "{err}"
+        );
+    }
+}

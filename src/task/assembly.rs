@@ -212,16 +212,24 @@ impl Assembly {
                 return Err(bad("r_avoid", format!("must be finite and > 0, got {r}")));
             }
         }
-        let load = |p: &PathBuf| {
-            Shape::load(if p.is_absolute() {
+        // a shape file that is not there is the world's error (its `shape` or `train_shapes` entry)
+        let load = |field: &str, p: &PathBuf| {
+            let full = if p.is_absolute() {
                 p.clone()
             } else {
                 base.join(p)
-            })
+            };
+            if !full.is_file() {
+                return Err(bad(
+                    field,
+                    format!("shape file {} not found", full.display()),
+                ));
+            }
+            Shape::load(full)
         };
-        let mut shapes = vec![load(&spec.shape)?];
+        let mut shapes = vec![load("shape", &spec.shape)?];
         for p in &spec.train_shapes {
-            shapes.push(load(p)?);
+            shapes.push(load("train_shapes", p)?);
         }
         let pl = spec.placement;
         let placement = ShapePlacement {
