@@ -462,8 +462,7 @@ fn a_missing_shape_file_is_the_worlds_error_naming_its_key() {
         assert_ne!(text, star);
         let err = swarmlens::world::World::from_str(&text, &file)
             .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()))
-            .err()
-            .expect("a missing shape file must fail")
+            .expect_err("a missing shape file must fail")
             .to_string();
         assert!(
             err.contains("inline_missing_shape.toml")
