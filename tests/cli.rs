@@ -941,3 +941,38 @@ fn bad_values_in_worlds_training_configs_and_logs_name_the_file_and_the_key() {
     );
     assert!(!png.exists());
 }
+
+#[test]
+fn a_bad_value_in_a_model_card_names_its_line_and_key_path() {
+    let dir = common::tempdir();
+    let model = dir.path().join("model");
+    std::fs::create_dir(&model).unwrap();
+    let src = common::root().join("models/pursuit_open");
+    for f in std::fs::read_dir(&src).unwrap() {
+        let p = f.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, model.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let card = std::fs::read_to_string(model.join("model.json")).unwrap();
+    // the first "hidden" list is the predators' actor's (teams are in name order)
+    let at = card.find("\"hidden\": [").unwrap() + "\"hidden\": [".len();
+    let bad = format!("{}\"x\", {}", &card[..at], &card[at..]);
+    std::fs::write(model.join("model.json"), &bad).unwrap();
+    let line = bad[..at].matches('\n').count() + 1;
+    let out = dir.path().join("o");
+    assert_bad_input(
+        &[
+            "eval",
+            "--model",
+            model.to_str().unwrap(),
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--episodes",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &format!("model.json: line {line}: teams.predator.actor_net.hidden[0]: invalid type"),
+    );
+}

@@ -81,10 +81,22 @@ impl Model {
         let dir = dir.as_ref();
         let path = dir.join("model.json");
         let text = crate::io::read_text(&path)?;
-        let card: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| Error::input(&path, "json", "model", e.to_string()))?;
-        let mj: ModelJson = serde_json::from_value(card.clone())
-            .map_err(|e| Error::input(&path, "json", "model", e.to_string()))?;
+        let card: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+            Error::input(&path, format!("line {}", e.line()), "json", e.to_string())
+        })?;
+        // read from the text, not from `card`, so that an error knows its line and the path of its key
+        let mj: ModelJson =
+            serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(&text))
+                .map_err(|e| {
+                    let key = e.path().to_string();
+                    let inner = e.into_inner();
+                    Error::input(
+                        &path,
+                        format!("line {}", inner.line()),
+                        key,
+                        inner.to_string(),
+                    )
+                })?;
         let mut teams = Vec::new();
         let shaping = mj.reward_shaping;
         for (name, t) in mj.teams {
