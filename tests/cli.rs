@@ -627,6 +627,35 @@ fn a_bad_flag_value_names_the_flag_on_one_line_and_writes_nothing() {
             .collect()
     };
     let cases: Vec<(Vec<String>, &str)> = vec![
+        // a team count of 0, an unknown team and too few SHAP pairs name their flag
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[pursuit[0], pursuit[1], "--grid", "4", "--count", "prey=0"],
+            ),
+            "--count",
+        ),
+        (
+            with(
+                &["explain", "arm", "--model", "models/pursuit_open"],
+                &[pursuit[0], pursuit[1], "--grid", "4", "--count", "wolf=3"],
+            ),
+            "--count",
+        ),
+        (
+            with(
+                &["explain", "shap", "--model", "models/pursuit_open"],
+                &[
+                    pursuit[0],
+                    pursuit[1],
+                    "--record-steps",
+                    "5",
+                    "--pairs",
+                    "0.001",
+                ],
+            ),
+            "--pairs",
+        ),
         // clap's own errors: one line, a negative number a bad value rather than an unknown flag
         (
             with(&["sim"], &[pursuit[0], pursuit[1], "--steps", "-5"]),

@@ -231,7 +231,17 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
                 format!("{n:?} is not a count"),
             )
         })?;
-        world.set_team_count(t.trim(), n)?;
+        if n == 0 {
+            return Err(Error::input(
+                "--count",
+                "command line",
+                t.trim(),
+                "must be > 0 (--without-team removes a team)",
+            ));
+        }
+        world
+            .set_team_count(t.trim(), n)
+            .map_err(|e| on_flag("count", c, e))?;
     }
     if a.ratio != 1.0 {
         positive("ratio", a.ratio)?;
@@ -1207,6 +1217,10 @@ fn shap_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
                 .collect();
             (policy.actor.clone(), names, bg, rows, channels)
         };
+    if let (Some(pairs), Method::Permutation(c)) = (a.pairs, &method) {
+        c.check(bg.rows())
+            .map_err(|e| on_flag("pairs", &pairs.to_string(), e))?;
+    }
     let ex = Explainer::new(&mlp, &bg)?.with_feature_names(names)?;
     let start = std::time::Instant::now();
     let att = ex.explain(&rows, &method)?;

@@ -56,6 +56,17 @@ impl Default for PermutationConfig {
 }
 
 impl PermutationConfig {
+    /// `Ok` when these settings can explain against a background of `background_rows` rows: the
+    /// `pairs` and block size give some block two pairs (stratified design) or at least three pairs
+    /// (sampled design). [`Explainer::permutation`] checks the same before it starts.
+    pub fn check(&self, background_rows: usize) -> Result<()> {
+        if self.block_rows == 0 {
+            bail!("permutation sampling with blocks of 0 background rows");
+        }
+        let block_rows = self.block_rows.min(background_rows.max(1));
+        check(self, background_rows.div_ceil(block_rows))
+    }
+
     /// `pairs` antithetic pairs per background row, one row per block, stratified orderings, seed 0.
     pub fn pairs(pairs: f64) -> Self {
         PermutationConfig {
