@@ -335,28 +335,29 @@ fn channel(a: &ExplainArgs, s: &Setup) -> Result<ArmOutput> {
 
 /// `Err` naming the flag `--name` unless `v` is finite and > 0.
 fn positive(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::input(
-            format!("--{name}"),
-            "command line",
-            name,
-            format!("must be finite and > 0, got {v}"),
-        ))
-    }
+    finite_from_zero(name, v, true)
 }
 
 /// `Err` naming the flag `--name` unless `v` is finite and >= 0.
 fn non_negative(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
+    finite_from_zero(name, v, false)
+}
+
+/// `Err` naming the flag `--name` unless `v` is finite and above 0 (`strict`) or at least 0.
+fn finite_from_zero(name: &str, v: f64, strict: bool) -> Result<()> {
+    let (ok, op) = if strict {
+        (v > 0.0, ">")
+    } else {
+        (v >= 0.0, ">=")
+    };
+    if v.is_finite() && ok {
         Ok(())
     } else {
         Err(Error::input(
             format!("--{name}"),
             "command line",
             name,
-            format!("must be finite and >= 0, got {v}"),
+            format!("must be finite and {op} 0, got {v}"),
         ))
     }
 }
