@@ -589,20 +589,12 @@ fn gemm_part(
     }
 }
 
-/// Save named tensors as safetensors, atomically (temporary file, then rename).
+/// Save named tensors as safetensors, atomically (temporary file, then rename, through
+/// [`crate::io::write_atomic`], so the file gets the permissions of any other output).
 pub fn save_tensors(path: impl AsRef<Path>, tensors: &[(String, Tensor)]) -> Result<()> {
     let path = path.as_ref();
     let map: HashMap<String, Tensor> = tensors.iter().cloned().collect();
-    let tmp = path.with_file_name(format!(
-        ".{}.{}.tmp",
-        path.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
-    candle_core::safetensors::save(&map, &tmp).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
-    })
+    let bytes = safetensors::serialize(&map, None)
+        .map_err(|e| Error::input(path, "safetensors", "tensors", e.to_string()))?;
+    crate::io::write_atomic(path, &bytes)
 }
