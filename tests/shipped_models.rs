@@ -20,7 +20,7 @@ fn model_dirs(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
 
 /// The world each top-level model directory is evaluated in (its README's); the directories nested in it
 /// (earlier snapshots, ablation runs) use the same one.
-const WORLDS: [(&str, &str); 8] = [
+const WORLDS: [(&str, &str); 9] = [
     ("assembly", "star_assembly.toml"),
     ("assembly_from_rule", "star_assembly.toml"),
     ("pursuit_open", "pursuit_open.toml"),
@@ -28,6 +28,7 @@ const WORLDS: [(&str, &str); 8] = [
     ("pursuit_open_turn01", "pursuit_open_turn01.toml"),
     ("pursuit_open_turn0", "pursuit_open.toml"),
     ("pursuit_open_turn005", "pursuit_open.toml"),
+    ("pursuit_open_turn0025", "pursuit_open.toml"),
     ("pursuit_walled", "pursuit_walled.toml"),
 ];
 
