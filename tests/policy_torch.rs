@@ -195,7 +195,8 @@ fn gradient_clipping_reproduces_clip_grad_norm() {
 #[test]
 fn a_shipped_network_saved_again_is_the_same_file_byte_for_byte() {
     // the committed models were written by an earlier version of the saver: the format must not drift
-    let model = swarmlens::policy::model::Model::load(common::root().join("models/assembly")).unwrap();
+    let model =
+        swarmlens::policy::model::Model::load(common::root().join("models/assembly")).unwrap();
     let dir = common::tempdir();
     for (net, file) in [
         (&model.teams[0].actor, "actor.safetensors"),
