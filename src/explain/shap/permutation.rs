@@ -60,11 +60,19 @@ impl PermutationConfig {
     /// `pairs` and block size give some block two pairs (stratified design) or at least three pairs
     /// (sampled design). [`Explainer::permutation`] checks the same before it starts.
     pub fn check(&self, background_rows: usize) -> Result<()> {
+        self.blocks(background_rows).map(|_| ())
+    }
+
+    /// The rows per block and the number of blocks for a background of `background_rows` rows, once
+    /// the settings are checked.
+    fn blocks(&self, background_rows: usize) -> Result<(usize, usize)> {
         if self.block_rows == 0 {
             bail!("permutation sampling with blocks of 0 background rows");
         }
         let block_rows = self.block_rows.min(background_rows.max(1));
-        check(self, background_rows.div_ceil(block_rows))
+        let blocks = background_rows.div_ceil(block_rows);
+        check(self, blocks)?;
+        Ok((block_rows, blocks))
     }
 
     /// `pairs` antithetic pairs per background row, one row per block, stratified orderings, seed 0.
@@ -262,9 +270,6 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
     /// layer's pre-activation one column at a time and evaluate only the later layers. Owen orderings
     /// keep every group contiguous.
     pub fn permutation(&self, x: &[f32], config: &PermutationConfig) -> Result<Attribution> {
-        if config.block_rows == 0 {
-            bail!("permutation sampling with blocks of 0 background rows");
-        }
         let units = self.units();
         let p = units.len();
         let k = self.outputs;
@@ -275,9 +280,7 @@ impl<M: Model + ?Sized> Explainer<'_, M> {
             Players::Owen(g) => Some(g),
             _ => None,
         };
-        let block_rows = config.block_rows.min(nb);
-        let nblocks = nb.div_ceil(block_rows);
-        check(config, nblocks)?;
+        let (block_rows, nblocks) = config.blocks(nb)?;
         let sampled = config.pairs < 1.0;
         self.explain_rows(x, "permutation", |r, xr, fx| {
             if p == 1 {
