@@ -158,7 +158,7 @@ fn entry_with_found_value<'a>(table: &[&'a str], msg: &str) -> Option<(usize, &'
         .next()?;
     let quoted = |s: &str| s.split('`').nth(1).map(str::to_string);
     let matches = |value: &str| -> bool {
-        // the value without a trailing comment (a `#` inside a string is kept: only a lone one is cut)
+        // the value without a trailing comment; a string is left whole (it is matched from its quote)
         let v = match value.find(" #") {
             Some(k) if !value.starts_with('"') && !value.starts_with('\'') => value[..k].trim(),
             _ => value.trim(),
