@@ -28,6 +28,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         spacing_shaping: 0.0,
         spacing_cost: 0.0,
         team_reward: 0.0,
+        difference_reward: 0.0,
     }
 }
 
@@ -471,4 +472,46 @@ fn a_missing_shape_file_is_the_worlds_error_naming_its_key() {
             "{err}"
         );
     }
+}
+
+#[test]
+fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
+    // the 10 x 10 square of 0.1 m cells, r_avoid 0.2: a robot occupies the cells within 0.1 m, at most
+    // pi of them per unit of the reward (pi 0.1^2 / 0.1^2)
+    let centres: Vec<[f64; 2]> = (0..100)
+        .map(|k| [-0.45 + 0.1 * (k % 10) as f64, -0.45 + 0.1 * (k / 10) as f64])
+        .collect();
+    let within = |p: [f64; 2], c: &[f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]) < 0.1;
+    let a = [0.02, 0.03];
+    for b in [[0.27, 0.23], [0.09, 0.06]] {
+        let reward = |w: f64| {
+            let world = common::world(&two_robots(a, b, &format!("difference_reward = {w}")));
+            let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+            env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
+        };
+        let (with, without) = (reward(1.0), reward(0.0));
+        for (i, (p, q)) in [(a, b), (b, a)].into_iter().enumerate() {
+            let alone = centres
+                .iter()
+                .filter(|c| within(p, c) && !within(q, c))
+                .count();
+            let got = (with[i] - without[i]) as f64;
+            let want = alone as f64 / std::f64::consts::PI;
+            assert!(
+                (got - want).abs() < 1e-5,
+                "robots at {a:?} and {b:?}: robot {i} gets {got}, its own cells {alone} give {want}"
+            );
+        }
+    }
+    // overlapping discs earn less than apart ones
+    let own = |b: [f64; 2]| {
+        let world = common::world(&two_robots(a, b, "difference_reward = 1"));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        env.step(&[&[0.0; 4]]).unwrap().rewards[0][0]
+    };
+    assert!(own([0.09, 0.06]) < own([0.27, 0.23]));
+    let text = one_in_one_out("difference_reward = -1");
+    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
+        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
+    assert!(bad.is_err_and(|e| e.to_string().contains("difference_reward")));
 }

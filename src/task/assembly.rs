@@ -15,6 +15,9 @@
 //! Reward 1 iff (1) inside, (2) none of the `n_neighbours` nearest robots is closer than `r_avoid`, (3) the
 //! mean-shift condition `|sum rho_k (g_k - p) / sum rho_k| <= delta` over the unoccupied cells `g_k` within
 //! `r_sense`, `rho_k = (1 + cos(pi d_k / r_sense)) / 2`, which holds when no unoccupied cell is in range.
+//! Optional terms (world settings, not the paper's): potential-based shaping, a spacing cost, a team share
+//! of the reward, and a difference reward (the robot's own contribution to the coverage: the cells only
+//! it occupies).
 
 use super::layout::ObsLayout;
 use super::shape::{PlacedShape, RandomPlacement, Shape, ShapePlacement};
@@ -114,6 +117,13 @@ pub struct AssemblySpec {
     /// conditions, so a robot that crowds another loses its reward as much as the other does.
     #[serde(default)]
     pub team_reward: f64,
+    /// Weight `w` of a difference reward for the team's coverage (Wolpert and Tumer's `G(z) - G(z_-i)`):
+    /// `w` times the cells the robot occupies that no other robot occupies, per cell a lone robot can
+    /// occupy (`pi (occupancy_factor r_avoid)^2 / l_cell^2`), added every step. Coverage is the sum of
+    /// these over the robots plus the cells shared, so a robot earns it by covering cells no one else
+    /// does: by entering the shape and by keeping its disc off the others'. 0 (the default): none.
+    #[serde(default)]
+    pub difference_reward: f64,
 }
 
 fn default_shaping_gamma() -> f64 {
@@ -166,6 +176,8 @@ pub struct Assembly {
     n_robots: usize,
     half_width: f64,
     occupied: Vec<bool>,
+    /// How many real robots occupy each cell (after [`Self::update_occupancy`]).
+    occupants: Vec<u32>,
 }
 
 impl Assembly {
@@ -187,6 +199,7 @@ impl Assembly {
             ("spacing_shaping", spec.spacing_shaping),
             ("spacing_cost", spec.spacing_cost),
             ("shaping", spec.shaping),
+            ("difference_reward", spec.difference_reward),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
@@ -245,6 +258,7 @@ impl Assembly {
         let mut a = Assembly {
             r_avoid: 0.0,
             occupied: vec![false; shape.len()],
+            occupants: vec![0; shape.len()],
             shape,
             shapes,
             eval_shape: 0,
@@ -284,6 +298,7 @@ impl Assembly {
     pub fn set_shape(&mut self, k: usize, placement: ShapePlacement) {
         self.shape = self.shapes[k].placed(&placement);
         self.occupied = vec![false; self.shape.len()];
+        self.occupants = vec![0; self.shape.len()];
         self.r_avoid = self
             .spec
             .r_avoid
@@ -309,12 +324,28 @@ impl Assembly {
 
     /// Recompute occupancy from the real robots' positions.
     pub fn update_occupancy(&mut self, positions: &[[f64; 2]]) {
-        self.occupied.fill(false);
+        self.occupants.fill(0);
         let r = self.occupancy_radius();
-        let occ = &mut self.occupied;
+        let n = &mut self.occupants;
         for p in positions {
-            self.shape.for_each_cell_within(*p, r, |c, _| occ[c] = true);
+            self.shape.for_each_cell_within(*p, r, |c, _| n[c] += 1);
         }
+        for (o, &n) in self.occupied.iter_mut().zip(&self.occupants) {
+            *o = n > 0;
+        }
+    }
+
+    /// The difference reward's unit for a robot at `p` (after [`Self::update_occupancy`], which counted
+    /// it): the cells within the occupancy radius that no other robot occupies, per cell a lone robot can
+    /// occupy. See [`AssemblySpec::difference_reward`].
+    pub fn own_coverage(&self, p: [f64; 2]) -> f64 {
+        let r = self.occupancy_radius();
+        let mut own = 0usize;
+        self.shape.for_each_cell_within(p, r, |c, _| {
+            own += usize::from(self.occupants[c] == 1);
+        });
+        let l = self.shape.l_cell();
+        own as f64 / (std::f64::consts::PI * r * r / (l * l))
     }
 
     /// The observation layout.

@@ -550,6 +550,9 @@ impl Env {
                     if a.shaped() {
                         *r += a.spec.shaping_gamma * phi - old;
                     }
+                    if a.spec.difference_reward != 0.0 {
+                        *r += a.spec.difference_reward * a.own_coverage(view.positions[i]);
+                    }
                     if a.spec.spacing_cost != 0.0 {
                         *r -= a.spec.spacing_cost
                             * a.intrusion(&view, &view.observer(i), &mut self.scratch.asm);

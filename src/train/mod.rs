@@ -868,6 +868,13 @@ impl Trainer {
                 "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance)",
                 "spacing_cost": a.spacing_cost})
         });
+        let difference = asm
+            .filter(|a| a.difference_reward != 0.0)
+            .map_or(null.clone(), |a| {
+                serde_json::json!({"kind": "difference reward for the coverage",
+                    "reward": "difference_reward * cells only this robot occupies / cells a lone robot occupies",
+                    "difference_reward": a.difference_reward})
+            });
         let team_reward = asm.filter(|a| a.team_reward != 0.0).map_or(null, |a| {
             serde_json::json!({"kind": "team share of the 0/1 reward",
                 "reward": "(1 - team_reward) * own + team_reward * mean over the team",
@@ -878,6 +885,7 @@ impl Trainer {
             "reward_shaping": shaping,
             "reward_cost": cost,
             "reward_team": team_reward,
+            "reward_difference": difference,
             "task": env.task().name(),
             "world": crate::io::card_path(&self.world.file),
             "world_hash": self.world.hash,
