@@ -203,6 +203,19 @@ fn a_bad_value_in_a_tagged_table_names_its_table_line_and_key() {
     let star = std::fs::read_to_string(common::root().join("worlds/star_assembly.toml")).unwrap();
     let line_of =
         |text: &str, start: &str| text.lines().position(|l| l.starts_with(start)).unwrap() + 1;
+    // `sim` of the world file `world` must fail with `want` in its one line
+    let sim = |world: &std::path::Path, want: &str| {
+        assert_bad_input(
+            &[
+                "sim",
+                "--world",
+                world.to_str().unwrap(),
+                "--out",
+                o.to_str().unwrap(),
+            ],
+            want,
+        )
+    };
     for (from, to, key) in [
         ("r_sense = 0.4", "r_sense = \"far\"", "r_sense"),
         ("n_cells = 80", "n_cells = 8.5", "n_cells"),
@@ -217,16 +230,9 @@ fn a_bad_value_in_a_tagged_table_names_its_table_line_and_key() {
         } else {
             "[task]"
         };
-        let want = format!("{table} line {}: {key}:", line_of(&text, to));
-        assert_bad_input(
-            &[
-                "sim",
-                "--world",
-                bad.to_str().unwrap(),
-                "--out",
-                o.to_str().unwrap(),
-            ],
-            &want,
+        sim(
+            &bad,
+            &format!("{table} line {}: {key}:", line_of(&text, to)),
         );
     }
     let text: String = star
@@ -236,19 +242,12 @@ fn a_bad_value_in_a_tagged_table_names_its_table_line_and_key() {
         .collect();
     let bad = dir.path().join("missing.toml");
     std::fs::write(&bad, &text).unwrap();
-    let want = format!(
-        "[task] line {}: shape: missing field",
-        line_of(&text, "[task]")
-    );
-    assert_bad_input(
-        &[
-            "sim",
-            "--world",
-            bad.to_str().unwrap(),
-            "--out",
-            o.to_str().unwrap(),
-        ],
-        &want,
+    sim(
+        &bad,
+        &format!(
+            "[task] line {}: shape: missing field",
+            line_of(&text, "[task]")
+        ),
     );
 }
 
@@ -626,34 +625,25 @@ fn a_bad_flag_value_names_the_flag_on_one_line_and_writes_nothing() {
             .chain(["--out".to_string(), o.to_string()])
             .collect()
     };
+    // `explain WHAT` of the shipped open-field model in its world, then `tail`
+    let explain = |what: &'static str, tail: &[&str]| {
+        with(
+            &["explain", what, "--model", "models/pursuit_open"],
+            &[&pursuit[..], tail].concat(),
+        )
+    };
     let cases: Vec<(Vec<String>, &str)> = vec![
         // a team count of 0, an unknown team and too few SHAP pairs name their flag
         (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[pursuit[0], pursuit[1], "--grid", "4", "--count", "prey=0"],
-            ),
+            explain("arm", &["--grid", "4", "--count", "prey=0"]),
             "--count",
         ),
         (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[pursuit[0], pursuit[1], "--grid", "4", "--count", "wolf=3"],
-            ),
+            explain("arm", &["--grid", "4", "--count", "wolf=3"]),
             "--count",
         ),
         (
-            with(
-                &["explain", "shap", "--model", "models/pursuit_open"],
-                &[
-                    pursuit[0],
-                    pursuit[1],
-                    "--record-steps",
-                    "5",
-                    "--pairs",
-                    "0.001",
-                ],
-            ),
+            explain("shap", &["--record-steps", "5", "--pairs", "0.001"]),
             "--pairs",
         ),
         // clap's own errors: one line, a negative number a bad value rather than an unknown flag
@@ -676,67 +666,26 @@ fn a_bad_flag_value_names_the_flag_on_one_line_and_writes_nothing() {
             ),
             "--steps",
         ),
+        (explain("arm", &["--step", "2", "--grid", "0"]), "--grid"),
         (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[pursuit[0], pursuit[1], "--step", "2", "--grid", "0"],
-            ),
-            "--grid",
-        ),
-        (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[
-                    pursuit[0],
-                    pursuit[1],
-                    "--step",
-                    "2",
-                    "--grid",
-                    "4",
-                    "--channel",
-                    "a_X",
-                ],
-            ),
+            explain("arm", &["--step", "2", "--grid", "4", "--channel", "a_X"]),
             "--channel",
         ),
         (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[
-                    pursuit[0], pursuit[1], "--step", "2", "--grid", "4", "--noise", "nan",
-                ],
-            ),
+            explain("arm", &["--step", "2", "--grid", "4", "--noise", "nan"]),
             "--noise",
         ),
         (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[
-                    pursuit[0],
-                    pursuit[1],
-                    "--step",
-                    "2",
-                    "--grid",
-                    "4",
-                    "--override",
-                    "pred*.d*=nan",
-                ],
+            explain(
+                "arm",
+                &["--step", "2", "--grid", "4", "--override", "pred*.d*=nan"],
             ),
             "--override",
         ),
         (
-            with(
-                &["explain", "arm", "--model", "models/pursuit_open"],
-                &[
-                    pursuit[0],
-                    pursuit[1],
-                    "--step",
-                    "2",
-                    "--grid",
-                    "4",
-                    "--without-team",
-                    "wolves",
-                ],
+            explain(
+                "arm",
+                &["--step", "2", "--grid", "4", "--without-team", "wolves"],
             ),
             "--without-team",
         ),
