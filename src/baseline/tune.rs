@@ -52,19 +52,32 @@ impl FleeGrid {
 
     /// Check the grid: non-empty, finite, gains `>= 0` and radii `> 0`, both strictly increasing.
     pub fn validate(&self) -> Result<()> {
-        let increasing = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]);
-        if self.gains.is_empty()
-            || self.radii.is_empty()
-            || !self.gains.iter().all(|g| g.is_finite() && *g >= 0.0)
-            || !self.radii.iter().all(|r| r.is_finite() && *r > 0.0)
-            || !increasing(&self.gains)
-            || !increasing(&self.radii)
+        for (name, values) in [("gains", &self.gains), ("radii", &self.radii)] {
+            Self::check_list(name, values)
+                .map_err(|m| Error::Invalid(format!("flee grid: {name}: {m}")))?;
+        }
+        Ok(())
+    }
+
+    /// Why the list `name` (`gains` or `radii`) cannot be a grid axis, if it cannot: empty, not finite,
+    /// below its bound (gains `>= 0`, radii `> 0`) or not strictly increasing.
+    pub fn check_list(name: &str, values: &[f64]) -> std::result::Result<(), String> {
+        let (min_allowed, op) = if name == "gains" {
+            (true, ">=")
+        } else {
+            (false, ">")
+        };
+        if values.is_empty() {
+            return Err("needs at least one value".into());
+        }
+        if let Some(v) = values
+            .iter()
+            .find(|&&v| !v.is_finite() || v < 0.0 || (v == 0.0 && !min_allowed))
         {
-            return Err(Error::Invalid(format!(
-                "flee grid: gains must be finite, >= 0 and increasing, radii finite, > 0 and increasing, \
-                 neither empty; got gains {:?}, radii {:?}",
-                self.gains, self.radii
-            )));
+            return Err(format!("must be finite and {op} 0, got {v}"));
+        }
+        if values.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(format!("{values:?} is not increasing"));
         }
         Ok(())
     }

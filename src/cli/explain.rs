@@ -244,7 +244,7 @@ fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
             .map_err(|e| on_flag("count", c, e))?;
     }
     if a.ratio != 1.0 {
-        positive("ratio", a.ratio)?;
+        // --ratio is checked with the other flags (check_args)
         world.scale_team_speed("predator", a.ratio);
     }
     let model = Model::load(a.model_path()?)?;

@@ -145,24 +145,11 @@ pub fn parse_error_line(e: &clap::Error) -> String {
         .join(" ")
 }
 
-/// `Err` naming the flag `--name` unless `values` (a list of `tune-baselines`' starting grid) is not empty,
-/// increasing and above `min` (or equal to it, with `min_allowed`).
-fn grid_list(name: &str, values: &[f64], min: f64, min_allowed: bool) -> Result<()> {
-    let bad = |msg: String| Error::input(format!("--{name}"), "command line", name, msg);
-    if values.is_empty() {
-        return Err(bad("needs at least one value".into()));
-    }
-    if let Some(v) = values
-        .iter()
-        .find(|&&v| v < min || (v == min && !min_allowed))
-    {
-        let op = if min_allowed { ">=" } else { ">" };
-        return Err(bad(format!("{v} is not {op} {min}")));
-    }
-    if values.windows(2).any(|w| w[0] >= w[1]) {
-        return Err(bad(format!("{values:?} is not increasing")));
-    }
-    Ok(())
+/// `Err` naming the flag `--name` unless `values` can be that axis of `tune-baselines`' starting grid
+/// ([`crate::baseline::tune::FleeGrid::check_list`]).
+fn grid_list(name: &str, values: &[f64]) -> Result<()> {
+    crate::baseline::tune::FleeGrid::check_list(name, values)
+        .map_err(|m| Error::input(format!("--{name}"), "command line", name, m))
 }
 
 /// Run a parsed command line.
@@ -225,11 +212,11 @@ pub fn run(cli: Cli) -> Result<()> {
             let mut s = tune::TuneSettings::default();
             if let Some(g) = gains {
                 s.grid.gains = tune::parse_list("gains", &g)?;
-                grid_list("gains", &s.grid.gains, 0.0, true)?;
+                grid_list("gains", &s.grid.gains)?;
             }
             if let Some(r) = radii {
                 s.grid.radii = tune::parse_list("radii", &r)?;
-                grid_list("radii", &s.grid.radii, 0.0, false)?;
+                grid_list("radii", &s.grid.radii)?;
             }
             if steps == Some(0) {
                 return Err(Error::input(
