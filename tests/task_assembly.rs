@@ -29,6 +29,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         spacing_cost: 0.0,
         team_reward: 0.0,
         difference_reward: 0.0,
+        crowding_difference: 0.0,
     }
 }
 
@@ -514,4 +515,87 @@ fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
     let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
         .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
     assert!(bad.is_err_and(|e| e.to_string().contains("difference_reward")));
+}
+
+#[test]
+fn the_sole_intruder_is_the_robot_whose_removal_alone_would_give_the_reward() {
+    // brute force over random scenes: remove each robot i, occupancy held as it is, and count the robots
+    // whose 0/1 reward turns from 0 to 1; that is the number that name i their sole intruder
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut sole_cases = 0;
+    for scene in 0..200 {
+        let n = 4 + scene % 9;
+        let mut a = square(0.5, n);
+        let p: Vec<[f64; 2]> = (0..n)
+            .map(|_| [rng.random_range(-0.55..0.55), rng.random_range(-0.55..0.55)])
+            .collect();
+        let full = Scene::new(&p);
+        a.update_occupancy(&full.p);
+        let occupied = a.occupied().to_vec();
+        let view = full.view();
+        let mut scratch = Default::default();
+        let mut named = vec![0usize; n];
+        for j in 0..n {
+            if let Some(i) = a.sole_intruder(&view, &view.observer(j), &occupied, &mut scratch) {
+                assert_ne!(i, j);
+                assert_eq!(
+                    a.reward(&view, &view.observer(j), &occupied, &mut scratch),
+                    0.0
+                );
+                named[i] += 1;
+                sole_cases += 1;
+            }
+        }
+        for (i, &count) in named.iter().enumerate() {
+            let rest: Vec<[f64; 2]> = (0..n).filter(|&k| k != i).map(|k| p[k]).collect();
+            let without = Scene::new(&rest);
+            let wview = without.view();
+            let mut gained = 0;
+            for (j_rest, j) in (0..n).filter(|&k| k != i).enumerate() {
+                let before = a.reward(&view, &view.observer(j), &occupied, &mut scratch);
+                let after = a.reward(&wview, &wview.observer(j_rest), &occupied, &mut scratch);
+                assert!(
+                    after >= before,
+                    "removing a robot never takes a reward away"
+                );
+                gained += (after - before) as usize;
+            }
+            assert_eq!(count, gained, "scene {scene}, robot {i} of {p:?}");
+        }
+    }
+    assert!(
+        sole_cases > 20,
+        "the scenes hold {sole_cases} sole intruders"
+    );
+}
+
+#[test]
+fn a_crowding_difference_charges_each_robot_for_the_rewards_it_alone_blocks() {
+    // every cell occupied: the mean-shift condition holds, only spacing matters
+    let rewards = |b: [f64; 2], w: f64| {
+        let extra = format!("occupancy_factor = 100.0\ncrowding_difference = {w}");
+        let world = common::world(&two_robots([0.05, 0.05], b, &extra));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
+    };
+    // 0.14 apart inside: each keeps the other from the reward
+    assert_eq!(rewards([0.19, 0.05], 0.0), vec![0.0, 0.0]);
+    assert_eq!(rewards([0.19, 0.05], 2.0), vec![-2.0, -2.0]);
+    // 0.3 apart: both rewarded, nothing to pay
+    assert_eq!(rewards([0.35, 0.05], 2.0), vec![1.0, 1.0]);
+    // one inside at the edge, one 0.13 m from it outside the shape: only the outside one pays, since
+    // the inside one keeps from the reward a robot that would not earn it anyway
+    let rewards = |w: f64| {
+        let extra = format!("occupancy_factor = 100.0\ncrowding_difference = {w}");
+        let world = common::world(&two_robots([0.45, 0.05], [0.58, 0.05], &extra));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
+    };
+    assert_eq!(rewards(0.0), vec![0.0, 0.0]);
+    assert_eq!(rewards(1.0), vec![0.0, -1.0]);
+    let text = one_in_one_out("crowding_difference = -1");
+    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
+        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
+    assert!(bad.is_err_and(|e| e.to_string().contains("crowding_difference")));
 }

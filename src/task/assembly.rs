@@ -124,6 +124,15 @@ pub struct AssemblySpec {
     /// does: by entering the shape and by keeping its disc off the others'. 0 (the default): none.
     #[serde(default)]
     pub difference_reward: f64,
+    /// Weight `w` of a difference reward for reward condition (2), the paper's crowding test
+    /// (Wolpert and Tumer's `G(z) - G(z_-i)` of the team's 0/1 reward over condition (2), conditions (1)
+    /// and (3) held as they are): every step a robot pays `w` for each robot it alone keeps from the
+    /// reward, one that is inside, meets the mean-shift condition and has this robot as the only one of
+    /// its `n_neighbours` nearest closer than `r_avoid` ([`Assembly::sole_intruder`]). Without the payer
+    /// that robot would earn 1, so crowding it costs the team exactly what it costs the payer.
+    /// 0 (the default): none.
+    #[serde(default)]
+    pub crowding_difference: f64,
 }
 
 fn default_shaping_gamma() -> f64 {
@@ -200,6 +209,7 @@ impl Assembly {
             ("spacing_cost", spec.spacing_cost),
             ("shaping", spec.shaping),
             ("difference_reward", spec.difference_reward),
+            ("crowding_difference", spec.crowding_difference),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
@@ -561,6 +571,40 @@ impl Assembly {
         match self.mean_shift(o.pos, occupied, &mut scratch.cells) {
             Some(m) if (m[0].powi(2) + m[1].powi(2)).sqrt() > self.spec.delta => 0.0,
             _ => 1.0,
+        }
+    }
+
+    /// The one robot that alone keeps observer `o` from the reward, if there is one: `o` is inside and
+    /// meets the mean-shift condition (3), and exactly one of its `n_neighbours` nearest robots within
+    /// `r_sense` is closer than `r_avoid`. Without that robot `o` would earn 1: the next nearest robot
+    /// is no closer than the others, all at least `r_avoid` away. See
+    /// [`AssemblySpec::crowding_difference`].
+    pub fn sole_intruder(
+        &self,
+        view: &View,
+        o: &Observer,
+        occupied: &[bool],
+        scratch: &mut Scratch,
+    ) -> Option<usize> {
+        if !self.shape.is_inside(o.pos) {
+            return None;
+        }
+        view.nearest(
+            o.pos,
+            Some(o.team),
+            o.exclude,
+            self.spec.n_neighbours,
+            self.spec.r_sense,
+            &mut scratch.neighbours,
+        );
+        let mut close = scratch.neighbours.iter().filter(|n| n.dist < self.r_avoid);
+        let sole = match (close.next(), close.next()) {
+            (Some(n), None) => n.index,
+            _ => return None,
+        };
+        match self.mean_shift(o.pos, occupied, &mut scratch.cells) {
+            Some(m) if (m[0].powi(2) + m[1].powi(2)).sqrt() > self.spec.delta => None,
+            _ => Some(sole),
         }
     }
 

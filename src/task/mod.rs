@@ -175,6 +175,8 @@ pub struct Env {
     rewards: Vec<f64>,
     potentials: Vec<f64>,
     prev_potentials: Vec<f64>,
+    /// Per-robot crowding-difference payments of the step (assembly).
+    penalty: Vec<f64>,
     scratch: Scratch,
 }
 
@@ -288,6 +290,7 @@ impl Env {
             rewards: vec![0.0; n],
             potentials: vec![0.0; n],
             prev_potentials: vec![0.0; n],
+            penalty: Vec::new(),
             scratch: Scratch::default(),
         };
         env.reset(seed)?;
@@ -532,6 +535,21 @@ impl Env {
                         &mut self.scratch.asm,
                     );
                 }
+                if a.spec.crowding_difference != 0.0 {
+                    // who alone keeps whom from the reward, before any share or term is added
+                    self.penalty.clear();
+                    self.penalty.resize(self.rewards.len(), 0.0);
+                    for j in 0..self.rewards.len() {
+                        if let Some(i) = a.sole_intruder(
+                            &view,
+                            &view.observer(j),
+                            a.occupied(),
+                            &mut self.scratch.asm,
+                        ) {
+                            self.penalty[i] += a.spec.crowding_difference;
+                        }
+                    }
+                }
                 let w = a.spec.team_reward;
                 if w != 0.0 {
                     for m in self.members.iter().filter(|m| !m.is_empty()) {
@@ -556,6 +574,9 @@ impl Env {
                     if a.spec.spacing_cost != 0.0 {
                         *r -= a.spec.spacing_cost
                             * a.intrusion(&view, &view.observer(i), &mut self.scratch.asm);
+                    }
+                    if a.spec.crowding_difference != 0.0 {
+                        *r -= self.penalty[i];
                     }
                 }
             }

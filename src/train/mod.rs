@@ -869,11 +869,12 @@ impl Trainer {
                 "spacing_cost": a.spacing_cost})
         });
         let difference = asm
-            .filter(|a| a.difference_reward != 0.0)
+            .filter(|a| a.difference_reward != 0.0 || a.crowding_difference != 0.0)
             .map_or(null.clone(), |a| {
-                serde_json::json!({"kind": "difference reward for the coverage",
-                    "reward": "difference_reward * cells only this robot occupies / cells a lone robot occupies",
-                    "difference_reward": a.difference_reward})
+                serde_json::json!({"kind": "difference rewards for the coverage and for the crowding",
+                    "reward": "difference_reward * cells only this robot occupies / cells a lone robot occupies - crowding_difference * robots this robot alone keeps from the 0/1 reward by being closer than r_avoid",
+                    "difference_reward": a.difference_reward,
+                    "crowding_difference": a.crowding_difference})
             });
         let team_reward = asm.filter(|a| a.team_reward != 0.0).map_or(null, |a| {
             serde_json::json!({"kind": "team share of the 0/1 reward",
