@@ -18,6 +18,7 @@ fn cfg() -> LearnConfig {
         weight_decay: 0.0,
         action_reg: 0.0,
         bc_weight: 0.0,
+        n_step: 1,
     }
 }
 
@@ -53,6 +54,7 @@ fn critic_updates_reduce_the_td_error_on_a_fixed_batch() {
         act,
         rew,
         next,
+        disc: vec![],
     };
     let before = l.td_error(&b).unwrap();
     for _ in 0..300 {
@@ -99,6 +101,7 @@ fn a_behaviour_cloning_weight_keeps_the_actor_near_the_batchs_actions() {
             act,
             rew,
             next,
+            disc: vec![],
         };
         let before = action_error(&l, &b);
         for _ in 0..300 {
@@ -713,4 +716,136 @@ fn a_training_config_with_a_bad_value_names_the_file_the_line_and_the_key() {
             && err.contains("episodes"),
         "{err}"
     );
+}
+
+#[test]
+fn n_step_transitions_sum_the_discounted_rewards_and_bootstrap_from_m_steps_on() {
+    use swarmlens::train::replay::NStep;
+    // 7 steps of 3 rows; observation (step, row), reward 1 + step + 10 row: every transition names its
+    // step and row, so a sample can be checked against the brute-force sum
+    let (steps, rows, gamma) = (7usize, 3usize, 0.9f64);
+    let obs = |t: usize| -> Vec<f32> { (0..rows).flat_map(|r| [t as f32, r as f32]).collect() };
+    let rew = |t: usize, r: usize| 1.0 + t as f64 + 10.0 * r as f64;
+    for n in [1usize, 2, 3, 10] {
+        let mut buf = Replay::discounted(2, 1, 1000);
+        let mut w = NStep::new(n, gamma);
+        for t in 0..steps {
+            let act: Vec<f32> = (0..rows).map(|r| (t * rows + r) as f32).collect();
+            let rw: Vec<f32> = (0..rows).map(|r| rew(t, r) as f32).collect();
+            w.push(&obs(t), &act, &rw, &obs(t + 1), &mut buf);
+            assert_eq!(
+                buf.len(),
+                rows * (t + 1).saturating_sub(n - 1),
+                "n {n}, step {t}"
+            );
+        }
+        w.flush(&obs(steps), &mut buf);
+        assert_eq!(buf.len(), steps * rows, "every step's transition, once");
+        let mut b = Batch::default();
+        buf.sample(
+            500,
+            &mut rand_chacha::ChaCha8Rng::seed_from_u64(n as u64),
+            &mut b,
+        );
+        assert_eq!(b.disc.len(), 500);
+        for i in 0..500 {
+            let (t, r) = (b.obs[2 * i] as usize, b.obs[2 * i + 1] as usize);
+            let m = n.min(steps - t);
+            let want: f64 = (0..m).map(|k| gamma.powi(k as i32) * rew(t + k, r)).sum();
+            assert!(
+                (b.rew[i] as f64 - want).abs() < 1e-4,
+                "n {n}, step {t}, row {r}"
+            );
+            assert_eq!(b.act[i], (t * rows + r) as f32);
+            assert_eq!(b.next[2 * i..2 * i + 2], [(t + m) as f32, r as f32]);
+            assert_eq!(b.disc[i], gamma.powi(m as i32) as f32);
+        }
+    }
+    // the discounts travel with the buffer through a checkpoint file
+    let mut buf = Replay::discounted(2, 1, 4);
+    let mut w = NStep::new(2, gamma);
+    for t in 0..3 {
+        w.push(&obs(t)[..2], &[0.5], &[1.0], &obs(t + 1)[..2], &mut buf);
+    }
+    w.flush(&obs(3)[..2], &mut buf);
+    let mut bytes = Vec::new();
+    buf.write(&mut bytes).unwrap();
+    let back = Replay::read(&mut bytes.as_slice(), std::path::Path::new("x.bin")).unwrap();
+    assert!(back.is_discounted());
+    assert_eq!(buf, back);
+}
+
+#[test]
+fn the_critic_target_bootstraps_with_each_transitions_own_discount() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let l = Learner::new(
+        spec(6, 2, Activation::Tanh),
+        spec(8, 1, Activation::None),
+        cfg(),
+        &mut rng,
+    )
+    .unwrap();
+    use rand::Rng;
+    let n = 64;
+    let obs: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let next: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let act: Vec<f32> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let rew: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let batch = |disc: Vec<f32>| Batch {
+        obs: obs.clone(),
+        act: act.clone(),
+        rew: rew.clone(),
+        next: next.clone(),
+        disc,
+    };
+    // gamma in every row is the one-step target
+    let one = l.td_error(&batch(vec![])).unwrap();
+    let same = l.td_error(&batch(vec![0.9; n])).unwrap();
+    assert!((one - same).abs() < 1e-6 * one.max(1.0), "{one} vs {same}");
+    // a discount of 0 leaves the reward alone as the target: the error is mean (Q(o, a) - r)^2
+    let input: Vec<f32> = (0..n)
+        .flat_map(|i| {
+            obs[6 * i..6 * i + 6]
+                .iter()
+                .chain(&act[2 * i..2 * i + 2])
+                .copied()
+        })
+        .collect();
+    let q = l.critic.forward_rows(&input, n).unwrap();
+    let want = q
+        .iter()
+        .zip(&rew)
+        .map(|(q, r)| ((q - r) as f64).powi(2))
+        .sum::<f64>()
+        / n as f64;
+    let got = l.td_error(&batch(vec![0.0; n])).unwrap();
+    assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+    assert!((got - one).abs() > 1e-4, "the discount changes the target");
+}
+
+#[test]
+fn an_n_step_run_resumes_bit_for_bit_and_refuses_a_one_step_checkpoint() {
+    let dir = common::tempdir();
+    let base = tiny_config(dir.path(), "base.toml", "", 8);
+    let text = std::fs::read_to_string(&base).unwrap();
+    let nstep = dir.path().join("nstep.toml");
+    std::fs::write(&nstep, text.replace("[learn]", "[learn]\nn_step = 3")).unwrap();
+    let ck = dir.path().join("checkpoint");
+    let (full, resumed, updates_at_checkpoint) = full_and_resumed(&nstep, 4, 4, &ck);
+    assert!(updates_at_checkpoint >= 100);
+    assert_eq!(
+        weights(&resumed),
+        weights(&full),
+        "weights differ after resuming"
+    );
+    // n-step targets train other weights than one-step ones on the same seeds
+    let mut one = Trainer::new(&base).unwrap();
+    for _ in 0..8 {
+        one.episode().unwrap();
+    }
+    assert_ne!(weights(&one), weights(&full));
+    // a one-step config cannot resume from an n-step checkpoint: the buffer's transitions differ
+    let mut wrong = Trainer::new(&base).unwrap();
+    let err = wrong.load_checkpoint(&ck).unwrap_err().to_string();
+    assert!(err.contains("n_step") && err.contains("replay"), "{err}");
 }

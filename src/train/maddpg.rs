@@ -40,6 +40,17 @@ pub struct LearnConfig {
     /// once for where a young critic points. 0 (the default): none.
     #[serde(default)]
     pub bc_weight: f64,
+    /// Steps `n` of the critic's target: `y = r_t + gamma r_{t+1} + … + gamma^(m-1) r_{t+m-1} + gamma^m
+    /// Q'(o_{t+m}, pi'(o_{t+m}))` with `m = n`, or fewer where the episode ends sooner (Sutton and Barto
+    /// ch. 7; D4PG, Barth-Maron et al. 2018, uses 5). The rewards are those of the actions taken, so
+    /// beyond the first step the target follows the behaviour policy, not the current one. 1 (the default,
+    /// the reference's): one-step TD.
+    #[serde(default = "default_n_step")]
+    pub n_step: usize,
+}
+
+fn default_n_step() -> usize {
+    1
 }
 
 /// One team's networks and optimisers.
@@ -116,12 +127,12 @@ impl Learner {
         let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
         let a = Tensor::from_slice(&b.act, (n, a_dim), &dev)?;
         let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
-        // critic: y = r + gamma Q'(o', pi'(o'))
+        // critic: y = r + gamma Q'(o', pi'(o')), or its n-step form
         let a2 = self.actor_target.forward_t(&o2)?;
         let q2 = self
             .critic_target
             .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
-        let y = (r + (q2 * self.cfg.gamma)?)?.detach();
+        let y = (r + self.discounted(q2, b)?)?.detach();
         let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
         let critic_loss = (q - y)?.sqr()?.mean_all()?;
         let vars = self.critic.vars();
@@ -164,6 +175,17 @@ impl Learner {
         }))
     }
 
+    /// The bootstrapped term's discount: `gamma` for a one-step batch (no `disc`), else each row's own
+    /// `gamma^m` (an n-step batch).
+    fn discounted(&self, q2: Tensor, b: &Batch) -> candle_core::Result<Tensor> {
+        if b.disc.is_empty() {
+            q2 * self.cfg.gamma
+        } else {
+            let disc = Tensor::from_slice(&b.disc, (b.disc.len(), 1), q2.device())?;
+            q2 * disc
+        }
+    }
+
     /// The critic's mean squared TD error on `b` (no update), for diagnostics and tests.
     pub fn td_error(&self, b: &Batch) -> Result<f64> {
         (|| -> candle_core::Result<f64> {
@@ -178,7 +200,7 @@ impl Learner {
             let q2 = self
                 .critic_target
                 .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
-            let y = (r + (q2 * self.cfg.gamma)?)?;
+            let y = (r + self.discounted(q2, b)?)?;
             let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
             Ok((q - y)?.sqr()?.mean_all()?.to_scalar::<f32>()? as f64)
         })()

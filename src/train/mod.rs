@@ -23,7 +23,7 @@ use candle_core::{Device, Tensor};
 use maddpg::{LearnConfig, Learner};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use replay::{Batch, Replay};
+use replay::{Batch, NStep, Replay};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -195,6 +195,7 @@ impl TrainConfig {
             ),
             ("[learn]", "action_reg", l.action_reg, 0.0, f64::MAX, false),
             ("[learn]", "bc_weight", l.bc_weight, 0.0, f64::MAX, false),
+            ("[learn]", "n_step", l.n_step as f64, 1.0, 10_000.0, false),
             ("[explore]", "noise", x.noise, 0.0, f64::MAX, false),
             ("[explore]", "random_start", x.random_start, 0.0, 1.0, false),
             ("[explore]", "random_end", x.random_end, 0.0, 1.0, false),
@@ -372,7 +373,11 @@ impl Trainer {
             } else {
                 None
             });
-            buffers.push(Replay::new(d, a, cfg.buffer_size));
+            buffers.push(if cfg.learn.n_step > 1 {
+                Replay::discounted(d, a, cfg.buffer_size)
+            } else {
+                Replay::new(d, a, cfg.buffer_size)
+            });
         }
         for k in cfg.mask.keys() {
             if world.team_index(k).is_none() {
@@ -524,6 +529,8 @@ impl Trainer {
         let d = self.batch.envs[0].obs_len();
         let mut obs: Vec<Vec<f32>> = (0..teams).map(|t| self.observe_team(t)).collect();
         let mut returns = vec![0.0f64; teams];
+        let n_step = self.cfg.learn.n_step;
+        let mut windows = vec![NStep::new(n_step, self.cfg.learn.gamma); teams];
         for _ in 0..steps {
             let mut acts = Vec::with_capacity(teams);
             for (t, o) in obs.iter().enumerate() {
@@ -552,11 +559,20 @@ impl Trainer {
                     .collect();
                 returns[t] += rew.iter().map(|&r| r as f64).sum::<f64>() / rew.len().max(1) as f64;
                 if self.learners[t].is_some() {
-                    self.buffers[t].push(&obs[t], &acts[t], &rew, &next);
+                    if n_step > 1 {
+                        windows[t].push(&obs[t], &acts[t], &rew, &next, &mut self.buffers[t]);
+                    } else {
+                        self.buffers[t].push(&obs[t], &acts[t], &rew, &next);
+                    }
                 }
                 obs[t] = next;
             }
             self.counters.env_steps += 1;
+        }
+        for (t, w) in windows.iter_mut().enumerate() {
+            if self.learners[t].is_some() {
+                w.flush(&obs[t], &mut self.buffers[t]);
+            }
         }
         let mut metrics = vec![0.0; self.batch.envs[0].task().metric_names().len()];
         for env in self.batch.envs.iter_mut() {
@@ -796,7 +812,24 @@ impl Trainer {
             let rp = dir.join(format!("replay_{name}.bin"));
             let mut f =
                 std::io::BufReader::new(std::fs::File::open(&rp).map_err(|e| Error::io(&rp, e))?);
-            self.buffers[t] = Replay::read(&mut f, &rp)?;
+            let buf = Replay::read(&mut f, &rp)?;
+            if buf.is_discounted() != (self.cfg.learn.n_step > 1) {
+                return Err(Error::input(
+                    &rp,
+                    "replay buffer",
+                    "n_step",
+                    format!(
+                        "holds {} transitions, the config's [learn] n_step is {}",
+                        if buf.is_discounted() {
+                            "n-step"
+                        } else {
+                            "one-step"
+                        },
+                        self.cfg.learn.n_step
+                    ),
+                ));
+            }
+            self.buffers[t] = buf;
         }
         self.rng.set_word_pos(self.counters.rng_word_pos);
         Ok(())
