@@ -19,6 +19,7 @@ fn cfg() -> LearnConfig {
         action_reg: 0.0,
         bc_weight: 0.0,
         n_step: 1,
+        actor_delay: 0,
     }
 }
 
@@ -848,4 +849,59 @@ fn an_n_step_run_resumes_bit_for_bit_and_refuses_a_one_step_checkpoint() {
     let mut wrong = Trainer::new(&base).unwrap();
     let err = wrong.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(err.contains("n_step") && err.contains("replay"), "{err}");
+}
+
+#[test]
+fn an_actor_delay_keeps_the_actor_while_the_critic_learns_then_lets_it_learn() {
+    let dir = common::tempdir();
+    let base = tiny_config(dir.path(), "base.toml", "", 3);
+    let text = std::fs::read_to_string(&base).unwrap();
+    let run = |delay: u64| {
+        let path = dir.path().join(format!("delay{delay}.toml"));
+        std::fs::write(
+            &path,
+            text.replace("[learn]", &format!("[learn]\nactor_delay = {delay}")),
+        )
+        .unwrap();
+        let mut tr = Trainer::new(&path).unwrap();
+        let start: Vec<(Vec<u32>, Vec<u32>)> = tr
+            .learners
+            .iter()
+            .flatten()
+            .map(|l| (bits(&l.actor), bits(&l.critic)))
+            .collect();
+        for _ in 0..3 {
+            tr.episode().unwrap();
+        }
+        assert!(tr.counters.updates >= 50, "{} updates", tr.counters.updates);
+        let end: Vec<(Vec<u32>, Vec<u32>)> = tr
+            .learners
+            .iter()
+            .flatten()
+            .map(|l| (bits(&l.actor), bits(&l.critic)))
+            .collect();
+        (start, end, tr.counters.updates)
+    };
+    // a delay longer than the run: every actor as it started, every critic trained
+    let (start, end, _) = run(10_000);
+    for ((a0, c0), (a1, c1)) in start.iter().zip(&end) {
+        assert_eq!(a0, a1, "the actor learned during the delay");
+        assert_ne!(c0, c1, "the critic did not learn");
+    }
+    // a delay shorter than the run: the actors learn after it, and differ from a run without a delay
+    let (start, delayed, updates) = run(updates_before_last_episode(&base));
+    let (_, undelayed, _) = run(0);
+    for (((a0, _), (a1, _)), (a2, _)) in start.iter().zip(&delayed).zip(&undelayed) {
+        assert_ne!(a0, a1, "the actor never learned ({updates} updates)");
+        assert_ne!(a1, a2, "the delay changed nothing");
+    }
+}
+
+/// The updates of the tiny run before its last episode's.
+fn updates_before_last_episode(config: &std::path::Path) -> u64 {
+    let mut tr = Trainer::new(config).unwrap();
+    for _ in 0..2 {
+        tr.episode().unwrap();
+    }
+    tr.counters.updates
 }

@@ -47,6 +47,12 @@ pub struct LearnConfig {
     /// the reference's): one-step TD.
     #[serde(default = "default_n_step")]
     pub n_step: usize,
+    /// Updates of the run during which only the critic learns, the actor kept as it starts: a critic
+    /// warm-up for a fine-tuning (`init`), so that a fresh critic target and a critic trained under another
+    /// reward or policy do not steer the actor before they have seen the run's own transitions. 0 (the
+    /// default): the actor learns from the first update.
+    #[serde(default)]
+    pub actor_delay: u64,
 }
 
 fn default_n_step() -> usize {
@@ -69,6 +75,17 @@ pub struct Learner {
     pub opt_critic: Adam,
     /// Hyper-parameters.
     pub cfg: LearnConfig,
+}
+
+/// What one update changes besides the critic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Step {
+    /// The actor maximises the critic.
+    Maximise,
+    /// The actor fits the batch's actions.
+    Imitate,
+    /// The actor stays.
+    CriticOnly,
 }
 
 /// Losses of one update.
@@ -107,7 +124,7 @@ impl Learner {
 
     /// One critic and one actor update on `b`, then the soft target updates.
     pub fn update(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b, false).map_err(ce)?
+        self.update_t(b, Step::Maximise).map_err(ce)?
     }
 
     /// The same update with the actor fitted to the batch's actions instead of maximising Q: behaviour
@@ -115,10 +132,17 @@ impl Learner {
     /// `mean (pi(o) - a)^2`. The critic learns by TD as in [`Learner::update`], so that it evaluates the
     /// cloned policy (its targets take the target actor's actions).
     pub fn update_imitation(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b, true).map_err(ce)?
+        self.update_t(b, Step::Imitate).map_err(ce)?
     }
 
-    fn update_t(&mut self, b: &Batch, imitate: bool) -> candle_core::Result<Result<UpdateStats>> {
+    /// The critic's TD step of [`Learner::update`] alone, the actor left as it is (a critic warm-up,
+    /// `actor_delay`); both target networks still follow their networks. The actor loss is NaN.
+    pub fn update_critic(&mut self, b: &Batch) -> Result<UpdateStats> {
+        self.update_t(b, Step::CriticOnly).map_err(ce)?
+    }
+
+    fn update_t(&mut self, b: &Batch, step: Step) -> candle_core::Result<Result<UpdateStats>> {
+        let imitate = step == Step::Imitate;
         let n = b.rew.len();
         let d = self.actor.spec.input;
         let a_dim = self.actor.spec.output;
@@ -143,6 +167,14 @@ impl Learner {
         }
         if let Err(e) = self.opt_critic.step(&vars, &g) {
             return Ok(Err(e));
+        }
+        if step == Step::CriticOnly {
+            soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
+            soft_update(&self.critic_target, &self.critic, self.cfg.tau)?;
+            return Ok(Ok(UpdateStats {
+                critic_loss: critic_loss.to_scalar::<f32>()? as f64,
+                actor_loss: f64::NAN,
+            }));
         }
         // actor: maximise Q(o, pi(o)), or fit the batch's actions
         let pi = self.actor.forward_t(&o)?;

@@ -613,12 +613,15 @@ impl Trainer {
                 .as_ref()
                 .is_some_and(|im| im.team == t && im.actor == ImitateActor::Clone);
             let mut sum = 0.0;
-            for _ in 0..n {
+            for k in 0..n {
                 self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
                 let l = self.learners[t]
                     .as_mut()
                     .ok_or_else(|| Error::Invalid("no learner".into()))?;
-                sum += if imitate {
+                let warming = self.counters.updates + (k as u64) < self.cfg.learn.actor_delay;
+                sum += if warming {
+                    l.update_critic(&b)?
+                } else if imitate {
                     l.update_imitation(&b)?
                 } else {
                     l.update(&b)?
