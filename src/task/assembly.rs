@@ -529,9 +529,9 @@ impl Assembly {
         phi
     }
 
-    /// How far the `n_neighbours` nearest robots of `o`'s team within `r_sense` reach inside `r_avoid`:
-    /// `sum_j max(0, r_avoid - d_j)` in m (0 when reward condition (2) holds).
-    pub fn intrusion(&self, view: &View, o: &Observer, scratch: &mut Scratch) -> f64 {
+    /// The neighbours of reward condition (2), into `scratch.neighbours`: the `n_neighbours` nearest
+    /// robots of `o`'s team within `r_sense`.
+    fn reward_neighbours(&self, view: &View, o: &Observer, scratch: &mut Scratch) {
         view.nearest(
             o.pos,
             Some(o.team),
@@ -540,6 +540,18 @@ impl Assembly {
             self.spec.r_sense,
             &mut scratch.neighbours,
         );
+    }
+
+    /// Reward condition (3) at `p`: the mean-shift vector no longer than `delta` (or none at all).
+    fn mean_shift_holds(&self, p: [f64; 2], occupied: &[bool], scratch: &mut Scratch) -> bool {
+        !matches!(self.mean_shift(p, occupied, &mut scratch.cells),
+            Some(m) if (m[0].powi(2) + m[1].powi(2)).sqrt() > self.spec.delta)
+    }
+
+    /// How far the `n_neighbours` nearest robots of `o`'s team within `r_sense` reach inside `r_avoid`:
+    /// `sum_j max(0, r_avoid - d_j)` in m (0 when reward condition (2) holds).
+    pub fn intrusion(&self, view: &View, o: &Observer, scratch: &mut Scratch) -> f64 {
+        self.reward_neighbours(view, o, scratch);
         scratch
             .neighbours
             .iter()
@@ -568,9 +580,10 @@ impl Assembly {
         if self.intrusion(view, o, scratch) > 0.0 {
             return 0.0;
         }
-        match self.mean_shift(o.pos, occupied, &mut scratch.cells) {
-            Some(m) if (m[0].powi(2) + m[1].powi(2)).sqrt() > self.spec.delta => 0.0,
-            _ => 1.0,
+        if self.mean_shift_holds(o.pos, occupied, scratch) {
+            1.0
+        } else {
+            0.0
         }
     }
 
@@ -589,23 +602,14 @@ impl Assembly {
         if !self.shape.is_inside(o.pos) {
             return None;
         }
-        view.nearest(
-            o.pos,
-            Some(o.team),
-            o.exclude,
-            self.spec.n_neighbours,
-            self.spec.r_sense,
-            &mut scratch.neighbours,
-        );
+        self.reward_neighbours(view, o, scratch);
         let mut close = scratch.neighbours.iter().filter(|n| n.dist < self.r_avoid);
         let sole = match (close.next(), close.next()) {
             (Some(n), None) => n.index,
             _ => return None,
         };
-        match self.mean_shift(o.pos, occupied, &mut scratch.cells) {
-            Some(m) if (m[0].powi(2) + m[1].powi(2)).sqrt() > self.spec.delta => None,
-            _ => Some(sole),
-        }
+        self.mean_shift_holds(o.pos, occupied, scratch)
+            .then_some(sole)
     }
 
     /// The metrics of [`METRICS`], into `out`.
