@@ -84,18 +84,22 @@ impl Replay {
         self.len == self.capacity
     }
 
-    /// Add `rows` one-step transitions (row-major slices). A discounted buffer takes
-    /// [`Self::push_discounted`] instead.
+    /// Add `rows` one-step transitions (row-major slices).
+    ///
+    /// # Panics
+    /// On a buffer made by [`Self::discounted`], which takes [`Self::push_discounted`].
     pub fn push(&mut self, obs: &[f32], act: &[f32], rew: &[f32], next: &[f32]) {
-        debug_assert!(
+        assert!(
             self.disc.is_none(),
             "a discounted buffer takes push_discounted"
         );
         self.push_rows(obs, act, rew, next, None);
     }
 
-    /// Add `rows` n-step transitions, all with the bootstrap discount `disc` (`gamma^m`), to a buffer
-    /// made by [`Self::discounted`].
+    /// Add `rows` n-step transitions, all with the bootstrap discount `disc` (`gamma^m`).
+    ///
+    /// # Panics
+    /// On a buffer made by [`Self::new`], which takes [`Self::push`].
     pub fn push_discounted(
         &mut self,
         obs: &[f32],
@@ -104,7 +108,7 @@ impl Replay {
         next: &[f32],
         disc: f32,
     ) {
-        debug_assert!(self.disc.is_some(), "a one-step buffer takes push");
+        assert!(self.disc.is_some(), "a one-step buffer takes push");
         self.push_rows(obs, act, rew, next, Some(disc));
     }
 
