@@ -905,3 +905,58 @@ fn updates_before_last_episode(config: &std::path::Path) -> u64 {
     }
     tr.counters.updates
 }
+
+#[test]
+fn a_models_card_records_every_reward_term_of_its_training_world() {
+    // an assembly world with every optional reward term, trained for one short episode
+    let dir = common::tempdir();
+    let root = common::root();
+    let world = format!(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = 1.0
+        [[population]]
+        name = "robots"
+        team = "robot"
+        robot = {robot:?}
+        count = 4
+        [task]
+        kind = "assembly"
+        shape = {shape:?}
+        r_avoid = 0.2
+        episode_steps = 5
+        shaping = 1.0
+        spacing_cost = 3.0
+        team_reward = 0.5
+        difference_reward = 0.25
+        crowding_difference = 0.75
+        "#,
+        robot = root.join("robots/omni_disc.urdf").display().to_string(),
+        shape = root
+            .join("tests/data/shapes/square.toml")
+            .display()
+            .to_string(),
+    );
+    std::fs::write(dir.path().join("world.toml"), world).unwrap();
+    let base = std::fs::read_to_string(root.join("tests/data/train/tiny.toml")).unwrap();
+    let config = base
+        .replace("world = \"tiny_walled.toml\"", "world = \"world.toml\"")
+        .replace("episodes = 8", "episodes = 1")
+        .replace("[learn]", "[learn]\nn_step = 2\nactor_delay = 7");
+    let path = dir.path().join("train.toml");
+    std::fs::write(&path, config).unwrap();
+    let mut tr = Trainer::new(&path).unwrap();
+    tr.episode().unwrap();
+    let out = dir.path().join("model");
+    tr.save_model(&out, serde_json::json!({})).unwrap();
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
+    assert_eq!(card["reward_shaping"]["weight"], 1.0);
+    assert_eq!(card["reward_cost"]["spacing_cost"], 3.0);
+    assert_eq!(card["reward_team"]["team_reward"], 0.5);
+    assert_eq!(card["reward_difference"]["difference_reward"], 0.25);
+    assert_eq!(card["reward_difference"]["crowding_difference"], 0.75);
+    assert_eq!(card["train_config"]["learn"]["n_step"], 2);
+    assert_eq!(card["train_config"]["learn"]["actor_delay"], 7);
+}
