@@ -30,6 +30,8 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         team_reward: 0.0,
         difference_reward: 0.0,
         crowding_difference: 0.0,
+        reflex_gain: 0.0,
+        reflex_range: 1.1,
     }
 }
 
@@ -598,4 +600,50 @@ fn a_crowding_difference_charges_each_robot_for_the_rewards_it_alone_blocks() {
     let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
         .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
     assert!(bad.is_err_and(|e| e.to_string().contains("crowding_difference")));
+}
+
+#[test]
+fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
+    let velocities = |b: [f64; 2], extra: &str| {
+        let world = common::world(&two_robots([0.05, 0.05], b, extra));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        env.step(&[&[0.0; 4]]).unwrap();
+        env.sim().velocities().to_vec()
+    };
+    // 0.2 apart, the reflex's range 1.5 r_avoid = 0.3: pushed apart along x, equally
+    let v = velocities([0.25, 0.05], "reflex_gain = 1.0\nreflex_range = 1.5");
+    assert!(v[0][0] < -1e-3 && v[1][0] > 1e-3, "{v:?}");
+    assert!(
+        (v[0][0] + v[1][0]).abs() < 1e-9 && v[0][1].abs() < 1e-9,
+        "{v:?}"
+    );
+    // a larger intrusion pushes harder
+    let closer = velocities([0.15, 0.05], "reflex_gain = 1.0\nreflex_range = 1.5");
+    assert!(closer[1][0] > v[1][0], "{closer:?} vs {v:?}");
+    // out of range, or without the reflex: no push
+    for (b, extra) in [
+        ([0.4, 0.05], "reflex_gain = 1.0\nreflex_range = 1.5"),
+        ([0.25, 0.05], ""),
+    ] {
+        let v = velocities(b, extra);
+        assert!(
+            v.iter().all(|v| v[0] == 0.0 && v[1] == 0.0),
+            "{extra}: {v:?}"
+        );
+    }
+    // the reflex is added to the policy's action and clipped to the action box: a full push toward the
+    // neighbour is slowed, not reversed, by a weak reflex
+    let world = common::world(&two_robots([0.05, 0.05], [0.25, 0.05], "reflex_gain = 0.2"));
+    let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+    env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
+    let slowed = env.sim().velocities()[0][0];
+    let world = common::world(&two_robots([0.05, 0.05], [0.25, 0.05], ""));
+    let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+    env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
+    let free = env.sim().velocities()[0][0];
+    assert!(slowed > 0.0 && slowed < free, "{slowed} vs {free}");
+    let text = one_in_one_out("reflex_range = 3.0");
+    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
+        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
+    assert!(bad.is_err_and(|e| e.to_string().contains("reflex_range")));
 }

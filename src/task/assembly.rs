@@ -133,6 +133,21 @@ pub struct AssemblySpec {
     /// 0 (the default): none.
     #[serde(default)]
     pub crowding_difference: f64,
+    /// Gain of an avoidance reflex, part of the robot's dynamics rather than of its policy (as the
+    /// low-level collision avoidance of real swarm robots, or a safety filter under a learned policy):
+    /// before every step each robot's action gets `reflex_gain * sum_j (R - d_ij) / R * u_ji` added over
+    /// the team's robots closer than `R = reflex_range * r_avoid`, `u_ji` the unit vector from `j` to `i`,
+    /// in action units (1 is the full force), then clipped to the action box. A policy trained with it
+    /// learns on top of it; observations and stored actions are the policy's own. 0 (the default): none.
+    #[serde(default)]
+    pub reflex_gain: f64,
+    /// Range of the avoidance reflex as a multiple of `r_avoid`, in (0, 2]. Default 1.1.
+    #[serde(default = "default_reflex_range")]
+    pub reflex_range: f64,
+}
+
+fn default_reflex_range() -> f64 {
+    1.1
 }
 
 fn default_shaping_gamma() -> f64 {
@@ -210,6 +225,7 @@ impl Assembly {
             ("shaping", spec.shaping),
             ("difference_reward", spec.difference_reward),
             ("crowding_difference", spec.crowding_difference),
+            ("reflex_gain", spec.reflex_gain),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
@@ -219,6 +235,12 @@ impl Assembly {
             return Err(bad(
                 "shaping_gamma",
                 format!("must be in [0, 1], got {}", spec.shaping_gamma),
+            ));
+        }
+        if !(spec.reflex_range.is_finite() && spec.reflex_range > 0.0 && spec.reflex_range <= 2.0) {
+            return Err(bad(
+                "reflex_range",
+                format!("must be in (0, 2], got {}", spec.reflex_range),
             ));
         }
         if spec.episode_steps == 0 {
@@ -610,6 +632,31 @@ impl Assembly {
         };
         self.mean_shift_holds(o.pos, occupied, scratch)
             .then_some(sole)
+    }
+
+    /// Add the avoidance reflex ([`AssemblySpec::reflex_gain`]) to `actions` (one per agent of `view`,
+    /// in action units) and clip them to the action box.
+    pub fn reflex(&self, view: &View, actions: &mut [[f64; 2]]) {
+        let range = self.spec.reflex_range * self.r_avoid;
+        for (i, act) in actions.iter_mut().enumerate() {
+            let p = view.positions[i];
+            let mut push = [0.0f64; 2];
+            for (j, &q) in view.positions.iter().enumerate() {
+                if j == i || view.teams[j] != view.teams[i] {
+                    continue;
+                }
+                let d = view.arena.delta(q, p);
+                let dist = d[0].hypot(d[1]);
+                if dist > 1e-9 && dist < range {
+                    let w = self.spec.reflex_gain * (range - dist) / (range * dist);
+                    push[0] += w * d[0];
+                    push[1] += w * d[1];
+                }
+            }
+            for c in 0..2 {
+                act[c] = (act[c] + push[c]).clamp(-1.0, 1.0);
+            }
+        }
     }
 
     /// The metrics of [`METRICS`], into `out`.

@@ -519,6 +519,11 @@ impl Env {
                 self.actions[i] = [a[2 * k] as f64, a[2 * k + 1] as f64];
             }
         }
+        if let Task::Assembly(a) = &self.task {
+            if a.spec.reflex_gain != 0.0 {
+                a.reflex(&live_view(&self.sim, &self.teams), &mut self.actions);
+            }
+        }
         let contacts = self.sim.step(&self.actions)?.clone();
         std::mem::swap(&mut self.potentials, &mut self.prev_potentials);
         self.refresh();
