@@ -424,6 +424,18 @@ fn one_in_one_out(extra: &str) -> String {
     two_robots([0.05, 0.05], [1.5, 0.0], extra)
 }
 
+/// A world with the task setting `extra` is refused, its error naming `key`.
+fn assert_refused(extra: &str, key: &str) {
+    let text = one_in_one_out(extra);
+    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
+        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
+    assert!(
+        bad.as_ref().is_err_and(|e| e.to_string().contains(key)),
+        "{extra}: {:?}",
+        bad.err()
+    );
+}
+
 #[test]
 fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() {
     for (w, want) in [(0.0, [1.0, 0.0]), (0.5, [0.75, 0.25]), (1.0, [0.5, 0.5])] {
@@ -438,10 +450,7 @@ fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() 
             );
         }
     }
-    let text = one_in_one_out("team_reward = 1.5");
-    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
-        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
-    assert!(bad.is_err_and(|e| e.to_string().contains("team_reward")));
+    assert_refused("team_reward = 1.5", "team_reward");
 }
 
 #[test]
@@ -513,10 +522,7 @@ fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
         env.step(&[&[0.0; 4]]).unwrap().rewards[0][0]
     };
     assert!(own([0.09, 0.06]) < own([0.27, 0.23]));
-    let text = one_in_one_out("difference_reward = -1");
-    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
-        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
-    assert!(bad.is_err_and(|e| e.to_string().contains("difference_reward")));
+    assert_refused("difference_reward = -1", "difference_reward");
 }
 
 #[test]
@@ -596,10 +602,7 @@ fn a_crowding_difference_charges_each_robot_for_the_rewards_it_alone_blocks() {
     };
     assert_eq!(rewards(0.0), vec![0.0, 0.0]);
     assert_eq!(rewards(1.0), vec![0.0, -1.0]);
-    let text = one_in_one_out("crowding_difference = -1");
-    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
-        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
-    assert!(bad.is_err_and(|e| e.to_string().contains("crowding_difference")));
+    assert_refused("crowding_difference = -1", "crowding_difference");
 }
 
 #[test]
@@ -642,8 +645,5 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
     env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
     let free = env.sim().velocities()[0][0];
     assert!(slowed > 0.0 && slowed < free, "{slowed} vs {free}");
-    let text = one_in_one_out("reflex_range = 3.0");
-    let bad = swarmlens::world::World::from_str(&text, &common::root().join("tests/inline.toml"))
-        .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()));
-    assert!(bad.is_err_and(|e| e.to_string().contains("reflex_range")));
+    assert_refused("reflex_range = 3.0", "reflex_range");
 }

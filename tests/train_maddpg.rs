@@ -33,21 +33,31 @@ fn spec(i: usize, o: usize, out: Activation) -> MlpSpec {
     }
 }
 
+/// A learner of 6 observations and 2 actions (tanh actor, linear critic) under `cfg`.
+fn small_learner(cfg: LearnConfig, rng: &mut rand_chacha::ChaCha8Rng) -> Learner {
+    Learner::new(
+        spec(6, 2, Activation::Tanh),
+        spec(8, 1, Activation::None),
+        cfg,
+        rng,
+    )
+    .unwrap()
+}
+
+/// `len` values uniform in [-1, 1).
+fn uniform(rng: &mut rand_chacha::ChaCha8Rng, len: usize) -> Vec<f32> {
+    use rand::Rng;
+    (0..len).map(|_| rng.random_range(-1.0..1.0)).collect()
+}
+
 #[test]
 fn critic_updates_reduce_the_td_error_on_a_fixed_batch() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let mut l = Learner::new(
-        spec(6, 2, Activation::Tanh),
-        spec(8, 1, Activation::None),
-        cfg(),
-        &mut rng,
-    )
-    .unwrap();
+    let mut l = small_learner(cfg(), &mut rng);
     let n = 128;
-    use rand::Rng;
-    let obs: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let next: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let act: Vec<f32> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let obs = uniform(&mut rng, n * 6);
+    let next = uniform(&mut rng, n * 6);
+    let act = uniform(&mut rng, n * 2);
     // a reward the critic can learn: a function of the observation and action
     let rew: Vec<f32> = (0..n).map(|i| obs[6 * i] - 0.5 * act[2 * i + 1]).collect();
     let b = Batch {
@@ -77,21 +87,14 @@ fn action_error(l: &Learner, b: &Batch) -> f64 {
 
 #[test]
 fn a_behaviour_cloning_weight_keeps_the_actor_near_the_batchs_actions() {
-    use rand::Rng;
     // the same learners and batch with and without the term: the critic's pull moves the plain actor
     // anywhere, the weighted one toward the batch's actions
     let run = |bc_weight: f64| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let mut l = Learner::new(
-            spec(6, 2, Activation::Tanh),
-            spec(8, 1, Activation::None),
-            LearnConfig { bc_weight, ..cfg() },
-            &mut rng,
-        )
-        .unwrap();
+        let mut l = small_learner(LearnConfig { bc_weight, ..cfg() }, &mut rng);
         let n = 128;
-        let obs: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let next: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let obs = uniform(&mut rng, n * 6);
+        let next = uniform(&mut rng, n * 6);
         // the behaviour: a = 0.5 (o_0, -o_1); the reward prefers a_0 large, away from it
         let act: Vec<f32> = (0..n)
             .flat_map(|i| [0.5 * obs[6 * i], -0.5 * obs[6 * i + 1]])
@@ -779,19 +782,12 @@ fn n_step_transitions_sum_the_discounted_rewards_and_bootstrap_from_m_steps_on()
 #[test]
 fn the_critic_target_bootstraps_with_each_transitions_own_discount() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let l = Learner::new(
-        spec(6, 2, Activation::Tanh),
-        spec(8, 1, Activation::None),
-        cfg(),
-        &mut rng,
-    )
-    .unwrap();
-    use rand::Rng;
+    let l = small_learner(cfg(), &mut rng);
     let n = 64;
-    let obs: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let next: Vec<f32> = (0..n * 6).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let act: Vec<f32> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let rew: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let obs = uniform(&mut rng, n * 6);
+    let next = uniform(&mut rng, n * 6);
+    let act = uniform(&mut rng, n * 2);
+    let rew = uniform(&mut rng, n);
     let batch = |disc: Vec<f32>| Batch {
         obs: obs.clone(),
         act: act.clone(),
