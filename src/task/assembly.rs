@@ -596,17 +596,7 @@ impl Assembly {
         occupied: &[bool],
         scratch: &mut Scratch,
     ) -> f64 {
-        if !self.shape.is_inside(o.pos) {
-            return 0.0;
-        }
-        if self.intrusion(view, o, scratch) > 0.0 {
-            return 0.0;
-        }
-        if self.mean_shift_holds(o.pos, occupied, scratch) {
-            1.0
-        } else {
-            0.0
-        }
+        self.judge(view, o, occupied, scratch, false).0
     }
 
     /// The one robot that alone keeps observer `o` from the reward, if there is one: `o` is inside and
@@ -621,17 +611,50 @@ impl Assembly {
         occupied: &[bool],
         scratch: &mut Scratch,
     ) -> Option<usize> {
+        self.judge(view, o, occupied, scratch, true).1
+    }
+
+    /// [`Self::reward`] and [`Self::sole_intruder`] of `o` from one neighbour query.
+    pub fn reward_and_sole_intruder(
+        &self,
+        view: &View,
+        o: &Observer,
+        occupied: &[bool],
+        scratch: &mut Scratch,
+    ) -> (f64, Option<usize>) {
+        self.judge(view, o, occupied, scratch, true)
+    }
+
+    /// The three reward conditions of `o`: its 0/1 reward and, where `sole` asks for it, its sole
+    /// intruder. The mean-shift condition is evaluated only where it decides something.
+    fn judge(
+        &self,
+        view: &View,
+        o: &Observer,
+        occupied: &[bool],
+        scratch: &mut Scratch,
+        sole: bool,
+    ) -> (f64, Option<usize>) {
         if !self.shape.is_inside(o.pos) {
-            return None;
+            return (0.0, None);
         }
         self.reward_neighbours(view, o, scratch);
         let mut close = scratch.neighbours.iter().filter(|n| n.dist < self.r_avoid);
-        let sole = match (close.next(), close.next()) {
-            (Some(n), None) => n.index,
-            _ => return None,
-        };
-        self.mean_shift_holds(o.pos, occupied, scratch)
-            .then_some(sole)
+        match (close.next().map(|n| n.index), close.next()) {
+            (None, _) => {
+                let r = if self.mean_shift_holds(o.pos, occupied, scratch) {
+                    1.0
+                } else {
+                    0.0
+                };
+                (r, None)
+            }
+            (Some(i), None) if sole => (
+                0.0,
+                self.mean_shift_holds(o.pos, occupied, scratch).then_some(i),
+            ),
+            _ => (0.0, None),
+        }
     }
 
     /// Add the avoidance reflex ([`AssemblySpec::reflex_gain`]) to `actions` (one per agent of `view`,

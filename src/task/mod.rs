@@ -532,27 +532,25 @@ impl Env {
             Task::Pursuit(p) => p.rewards(&self.teams, &self.actions, &contacts, &mut self.rewards),
             Task::Assembly(a) => {
                 let view = live_view(&self.sim, &self.teams);
+                let crowding = a.spec.crowding_difference;
+                self.penalty.clear();
+                self.penalty.resize(self.rewards.len(), 0.0);
                 for (i, r) in self.rewards.iter_mut().enumerate() {
-                    *r = a.reward(
-                        &view,
-                        &view.observer(i),
-                        a.occupied(),
-                        &mut self.scratch.asm,
-                    );
-                }
-                if a.spec.crowding_difference != 0.0 {
-                    // who alone keeps whom from the reward, before any share or term is added
-                    self.penalty.clear();
-                    self.penalty.resize(self.rewards.len(), 0.0);
-                    for j in 0..self.rewards.len() {
-                        if let Some(i) = a.sole_intruder(
+                    let o = view.observer(i);
+                    if crowding != 0.0 {
+                        // who alone keeps whom from the reward, before any share or term is added
+                        let (reward, sole) = a.reward_and_sole_intruder(
                             &view,
-                            &view.observer(j),
+                            &o,
                             a.occupied(),
                             &mut self.scratch.asm,
-                        ) {
-                            self.penalty[i] += a.spec.crowding_difference;
+                        );
+                        *r = reward;
+                        if let Some(k) = sole {
+                            self.penalty[k] += crowding;
                         }
+                    } else {
+                        *r = a.reward(&view, &o, a.occupied(), &mut self.scratch.asm);
                     }
                 }
                 let w = a.spec.team_reward;
@@ -580,9 +578,7 @@ impl Env {
                         *r -= a.spec.spacing_cost
                             * a.intrusion(&view, &view.observer(i), &mut self.scratch.asm);
                     }
-                    if a.spec.crowding_difference != 0.0 {
-                        *r -= self.penalty[i];
-                    }
+                    *r -= self.penalty[i];
                 }
             }
             Task::Free => {}
