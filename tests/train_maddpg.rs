@@ -859,24 +859,21 @@ fn an_actor_delay_keeps_the_actor_while_the_critic_learns_then_lets_it_learn() {
             text.replace("[learn]", &format!("[learn]\nactor_delay = {delay}")),
         )
         .unwrap();
+        // every learner's actor and critic, as bits
+        let nets = |tr: &Trainer| -> Vec<(Vec<u32>, Vec<u32>)> {
+            tr.learners
+                .iter()
+                .flatten()
+                .map(|l| (bits(&l.actor), bits(&l.critic)))
+                .collect()
+        };
         let mut tr = Trainer::new(&path).unwrap();
-        let start: Vec<(Vec<u32>, Vec<u32>)> = tr
-            .learners
-            .iter()
-            .flatten()
-            .map(|l| (bits(&l.actor), bits(&l.critic)))
-            .collect();
+        let start = nets(&tr);
         for _ in 0..3 {
             tr.episode().unwrap();
         }
         assert!(tr.counters.updates >= 50, "{} updates", tr.counters.updates);
-        let end: Vec<(Vec<u32>, Vec<u32>)> = tr
-            .learners
-            .iter()
-            .flatten()
-            .map(|l| (bits(&l.actor), bits(&l.critic)))
-            .collect();
-        (start, end, tr.counters.updates)
+        (start, nets(&tr), tr.counters.updates)
     };
     // a delay longer than the run: every actor as it started, every critic trained
     let (start, end, _) = run(10_000);
