@@ -954,3 +954,87 @@ fn a_bad_value_in_a_model_card_names_its_line_and_key_path() {
         &format!("model.json: line {line}: teams.predator.actor_net.hidden[0]: invalid type"),
     );
 }
+
+#[test]
+fn set_overrides_a_world_setting_and_names_a_bad_key() {
+    use swarmlens::world::World;
+    let root = common::root();
+    let file = root.join("worlds/star_assembly.toml");
+    let plain = World::load(&file).unwrap();
+    let set =
+        |s: &[&str]| World::load_with(&file, &s.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+    // no overrides: the file as it is, hash included
+    assert_eq!(set(&[]).unwrap(), plain);
+    // a task setting the file does not mention, a physics value and a population's count
+    let w = set(&[
+        "task.shield_range=1.01",
+        "physics.dt = 0.05",
+        "population.1.count=4",
+    ])
+    .unwrap();
+    let Some(swarmlens::task::TaskSpec::Assembly(a)) = &w.spec.task else {
+        panic!("not an assembly world")
+    };
+    assert_eq!(a.shield_range, 1.01);
+    assert_eq!(w.spec.physics.dt, 0.05);
+    assert_eq!(w.agent_count(), 15 + 4);
+    assert_ne!(w.hash, plain.hash);
+    // everything else as in the file
+    assert_eq!(w.spec.arena, plain.spec.arena);
+    assert_eq!(w.populations[0], plain.populations[0]);
+    // bad keys and values: named, never a panic
+    for (bad, needle) in [
+        ("task.shield_range", "KEY=VALUE"),
+        ("task.sheild_range=1.0", "sheild_range"),
+        ("task.shield_range=3.0", "shield_range"),
+        ("task.shield_range=\"wide\"", "shield_range"),
+        ("nothing.here=1", "nothing"),
+        ("population.7.count=1", "no index 7"),
+        ("population.count=1", "give an index"),
+        ("task..x=1", "dotted"),
+    ] {
+        let e = set(&[bad])
+            .and_then(|w| swarmlens::task::Env::new(&w, 0).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle), "{bad}: {e}");
+        assert!(e.contains("star_assembly.toml"), "{bad}: {e}");
+    }
+    // on the command line: the run uses it, records it, and a bad one is exit code 2
+    let dir = common::tempdir();
+    let out = dir.path().join("s");
+    let o = swarmlens(&[
+        "sim",
+        "--world",
+        "worlds/star_assembly.toml",
+        "--controller",
+        "zero",
+        "--steps",
+        "2",
+        "--set",
+        "population.0.count=2",
+        "--set",
+        "population.1.count=3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["agents"], 5);
+    assert_eq!(s["set"][1], "population.1.count=3");
+    assert_bad_input(
+        &[
+            "eval",
+            "--world",
+            "worlds/star_assembly.toml",
+            "--controller",
+            "zero",
+            "--set",
+            "task.nope=1",
+            "--out",
+            dir.path().join("e").to_str().unwrap(),
+        ],
+        "nope",
+    );
+}

@@ -32,6 +32,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         crowding_difference: 0.0,
         reflex_gain: 0.0,
         reflex_range: 1.1,
+        shield_range: 0.0,
     }
 }
 
@@ -646,4 +647,50 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
     let free = env.sim().velocities()[0][0];
     assert!(slowed > 0.0 && slowed < free, "{slowed} vs {free}");
     assert_refused("reflex_range = 3.0", "reflex_range");
+}
+
+#[test]
+fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
+    let dist = |env: &swarmlens::task::Env| {
+        let p = env.sim().positions();
+        (p[0][0] - p[1][0]).hypot(p[0][1] - p[1][1])
+    };
+    // two robots 0.6 m apart driven at each other at full force: without the shield they end far closer
+    // than r_avoid (0.2); with it no step ends closer than the shield's range, 0.2
+    let run = |extra: &str| {
+        let world = common::world(&two_robots([0.05, 0.05], [0.65, 0.05], extra));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        let mut closest = f64::INFINITY;
+        for _ in 0..60 {
+            env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
+            closest = closest.min(dist(&env));
+        }
+        (closest, dist(&env))
+    };
+    let (free, _) = run("");
+    assert!(free < 0.1, "{free}");
+    let (closest, last) = run("shield_range = 1.0");
+    assert!(closest >= 0.2 - 1e-9, "{closest}");
+    // and they are not kept needlessly far: pressed together, they settle near the range
+    assert!(last < 0.25, "{last}");
+    // far apart, the shield changes nothing: the same velocities bit for bit
+    let velocities = |extra: &str| {
+        let world = common::world(&two_robots([0.05, 0.05], [1.65, 0.05], extra));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        env.step(&[&[0.3, -0.7, -0.2, 0.9]]).unwrap();
+        env.sim().velocities().to_vec()
+    };
+    assert_eq!(velocities("shield_range = 1.0"), velocities(""));
+    // a pair already too close at rest is pushed apart as fast as the force box allows: 0.1 m apart,
+    // each robot gains at most 0.1 m/s in a step of 0.1 s (1 N on 1 kg), so the gap grows by 0.02 m
+    let world = common::world(&two_robots(
+        [0.05, 0.05],
+        [0.15, 0.05],
+        "shield_range = 1.0",
+    ));
+    let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+    env.step(&[&[0.0; 4]]).unwrap();
+    assert!((dist(&env) - 0.12).abs() < 1e-6, "{}", dist(&env));
+    assert_refused("shield_range = 2.5", "shield_range");
+    assert_refused("shield_range = -1.0", "shield_range");
 }

@@ -900,7 +900,7 @@ fn updates_before_last_episode(config: &std::path::Path) -> u64 {
 }
 
 #[test]
-fn a_models_card_records_every_reward_term_of_its_training_world() {
+fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_world() {
     // an assembly world with every optional reward term, trained for one short episode
     let dir = common::tempdir();
     let root = common::root();
@@ -924,6 +924,8 @@ fn a_models_card_records_every_reward_term_of_its_training_world() {
         team_reward = 0.5
         difference_reward = 0.25
         crowding_difference = 0.75
+        reflex_gain = 0.5
+        shield_range = 1.25
         "#,
         robot = root.join("robots/omni_disc.urdf").display().to_string(),
         shape = root
@@ -952,4 +954,7 @@ fn a_models_card_records_every_reward_term_of_its_training_world() {
     assert_eq!(card["reward_difference"]["crowding_difference"], 0.75);
     assert_eq!(card["train_config"]["learn"]["n_step"], 2);
     assert_eq!(card["train_config"]["learn"]["actor_delay"], 7);
+    assert_eq!(card["dynamics"]["reflex_gain"], 0.5);
+    assert_eq!(card["dynamics"]["reflex_range"], 1.1);
+    assert_eq!(card["dynamics"]["shield_range"], 1.25);
 }

@@ -21,6 +21,10 @@ pub struct EvalArgs {
     /// The world file.
     #[arg(long)]
     pub world: PathBuf,
+    /// Override a world setting, `KEY=VALUE` (repeatable): `task.shield_range=1.01`,
+    /// `population.0.count=20` ([`World::load_with`]).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Episodes (at least 10 for the intervals to mean much).
     #[arg(long, default_value_t = 10)]
     pub episodes: u64,
@@ -88,7 +92,7 @@ pub fn run_episodes_with(
             ),
         ));
     }
-    let mut world = World::load(&a.world)?;
+    let mut world = World::load_with(&a.world, &a.set)?;
     if let Some(t) = &a.without_team {
         if world.team_index(t).is_none() {
             return Err(Error::input(
@@ -244,6 +248,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let summary = serde_json::json!({
         "world": a.world.display().to_string(),
         "world_hash": env.world().hash,
+        "set": a.set,
         "model": a.model.as_ref().map(|m| m.display().to_string()),
         "controller": a.controller,
         "without_team": a.without_team,

@@ -75,6 +75,10 @@ pub struct ExplainArgs {
     /// The world file.
     #[arg(long)]
     pub world: Option<PathBuf>,
+    /// Override a world setting, `KEY=VALUE` (repeatable): `task.shield_range=1.01`,
+    /// `population.0.count=20` ([`World::load_with`]).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -202,7 +206,7 @@ struct Setup {
 }
 
 fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
-    let mut world = World::load(a.world_path()?)?;
+    let mut world = World::load_with(a.world_path()?, &a.set)?;
     if let Some(t) = &a.without_team {
         if world.team_index(t).is_none() {
             return Err(Error::input(
@@ -1015,7 +1019,7 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
     if args.overrides.is_empty() {
         args.overrides = vec!["pred*.d*=0".into()];
     }
-    let world = World::load(a.world_path()?)?;
+    let world = World::load_with(a.world_path()?, &a.set)?;
     if world.arena().is_torus() {
         return Err(Error::input(
             a.world_path()?,

@@ -15,6 +15,10 @@ pub struct SimArgs {
     /// The world file.
     #[arg(long)]
     pub world: PathBuf,
+    /// Override a world setting, `KEY=VALUE` (repeatable): `task.shield_range=1.01`,
+    /// `population.0.count=20` ([`World::load_with`]).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Number of steps.
     #[arg(long, default_value_t = 300)]
     pub steps: u64,
@@ -37,7 +41,7 @@ pub struct SimArgs {
 
 /// Run `swarmlens sim`.
 pub fn run(a: &SimArgs) -> Result<()> {
-    let world = World::load(&a.world)?;
+    let world = World::load_with(&a.world, &a.set)?;
     let seed = a.seed.unwrap_or(world.spec.seed);
     let spec = ControllerSpec::parse(&a.controller)?;
     let mut env = Env::new(&world, seed)?;
@@ -101,6 +105,7 @@ pub fn run(a: &SimArgs) -> Result<()> {
     let summary = serde_json::json!({
         "world": world.file.display().to_string(),
         "world_hash": world.hash,
+        "set": a.set,
         "task": env.task().name(),
         "seed": seed,
         "steps": a.steps,

@@ -611,6 +611,7 @@ pub fn evaluate_on(
     let args = crate::cli::eval::EvalArgs {
         model: Some(model.to_path_buf()),
         world: study.world.clone(),
+        set: Vec::new(),
         episodes: episodes.1,
         seed: episodes.0,
         steps: study.cfg.test_steps,

@@ -144,6 +144,18 @@ pub struct AssemblySpec {
     /// Range of the avoidance reflex as a multiple of `r_avoid`, in (0, 2]. Default 1.1.
     #[serde(default = "default_reflex_range")]
     pub reflex_range: f64,
+    /// Range of a safety shield, a multiple of `r_avoid` in [0, 2]; 0 (the default): none. Like the reflex
+    /// it is part of the robots' dynamics, not of their policy (a safety filter or barrier certificate of
+    /// the kind real swarms run under a learned controller), but it changes an action only where needed:
+    /// before every step each holonomic robot's next position is predicted from its action, and the
+    /// predictions are moved, by alternating projections, the least they must so that every pair of the
+    /// team ends the step at least `R = shield_range * r_avoid` apart (a pair already closer than `R` must
+    /// close half its shortfall) plus the distance full force and drag need to stop the pair from the
+    /// closing speed it is left with, each robot staying within what its force box and speed cap reach. The
+    /// actions are then the forces that reach the moved predictions ([`Assembly::shield`]). Observations
+    /// and stored actions stay the policy's own.
+    #[serde(default)]
+    pub shield_range: f64,
 }
 
 fn default_reflex_range() -> f64 {
@@ -235,6 +247,12 @@ impl Assembly {
             return Err(bad(
                 "shaping_gamma",
                 format!("must be in [0, 1], got {}", spec.shaping_gamma),
+            ));
+        }
+        if !(spec.shield_range.is_finite() && (0.0..=2.0).contains(&spec.shield_range)) {
+            return Err(bad(
+                "shield_range",
+                format!("must be in [0, 2], got {}", spec.shield_range),
             ));
         }
         if !(spec.reflex_range.is_finite() && spec.reflex_range > 0.0 && spec.reflex_range <= 2.0) {
@@ -678,6 +696,130 @@ impl Assembly {
             }
             for c in 0..2 {
                 act[c] = (act[c] + push[c]).clamp(-1.0, 1.0);
+            }
+        }
+    }
+
+    /// Apply the safety shield ([`AssemblySpec::shield_range`]) to `actions` (one per agent of `sim`, in
+    /// action units), whose team indices are `teams`. Robots that are not holonomic, and robots whose
+    /// prediction no pair moves, keep their actions bit for bit. The prediction is exact for one substep
+    /// (`v' = clip(v + (f - drag v) dt / m)`, `x' = x + v' dt`, Rapier's contacts aside); with more
+    /// substeps it is that of one step of `dt`.
+    pub fn shield(&self, sim: &crate::sim::Sim, teams: &[usize], actions: &mut [[f64; 2]]) {
+        /// Gauss-Seidel sweeps over the pairs.
+        const SWEEPS: usize = 10;
+        let range = self.spec.shield_range * self.r_avoid;
+        let dt = sim.physics().dt;
+        let (pos, vel, agents, arena) =
+            (sim.positions(), sim.velocities(), sim.agents(), sim.arena());
+        let n = actions.len().min(agents.len());
+        // per robot: its predicted displacement and the box of displacements it can reach
+        let mut step = vec![[0.0f64; 2]; n];
+        let mut lo = vec![[0.0f64; 2]; n];
+        let mut hi = vec![[0.0f64; 2]; n];
+        let shielded = |i: usize| agents[i].robot.drive == crate::robot::Drive::Holonomic;
+        for i in (0..n).filter(|&i| shielded(i)) {
+            let r = &agents[i].robot;
+            for c in 0..2 {
+                let next = |a: f64| {
+                    (vel[i][c] + (r.max_force * a - r.drag * vel[i][c]) * dt / r.mass)
+                        .clamp(-r.max_speed, r.max_speed)
+                        * dt
+                };
+                step[i][c] = next(actions[i][c].clamp(-1.0, 1.0));
+                lo[i][c] = next(-1.0);
+                hi[i][c] = next(1.0);
+            }
+        }
+        // how far a robot moving at `v` along a line travels before full force and drag stop it
+        let brake = |i: usize, v: f64| {
+            let r = &agents[i].robot;
+            if v <= 0.0 {
+                return 0.0;
+            }
+            if r.drag <= 0.0 {
+                return v * v * r.mass / (2.0 * r.max_force);
+            }
+            if r.max_force <= 0.0 {
+                return v * r.mass / r.drag;
+            }
+            let terminal = r.max_force / r.drag;
+            (v - terminal * (v / terminal).ln_1p()) * r.mass / r.drag
+        };
+        // the pairs that can end the step closer than the range or unable to stop before it, with their
+        // required distance
+        let mut pairs = Vec::new();
+        for i in (0..n).filter(|&i| shielded(i)) {
+            for j in (i + 1..n).filter(|&j| shielded(j) && teams[j] == teams[i]) {
+                let d = arena.delta(pos[j], pos[i]);
+                let dist = d[0].hypot(d[1]);
+                // the furthest a robot can move this step, and then brake
+                let span = |k: usize| {
+                    let step = (0..2)
+                        .map(|c| lo[k][c].abs().max(hi[k][c].abs()))
+                        .fold(0.0, f64::hypot);
+                    step + brake(k, step / dt)
+                };
+                if dist < range + span(i) + span(j) {
+                    let need = if dist >= range {
+                        range
+                    } else {
+                        dist + 0.5 * (range - dist)
+                    };
+                    pairs.push((i, j, d, need));
+                }
+            }
+        }
+        let mut moved = vec![false; n];
+        for _ in 0..SWEEPS {
+            let mut any = false;
+            for &(i, j, d, need) in &pairs {
+                let rel = [
+                    d[0] + step[i][0] - step[j][0],
+                    d[1] + step[i][1] - step[j][1],
+                ];
+                let dist = rel[0].hypot(rel[1]);
+                // the pair must also be able to stop by the next step's end: add both braking distances
+                // at the closing speed the step leaves them with, shared equally
+                let closing = if dist > 1e-12 {
+                    -(rel[0] * (step[i][0] - step[j][0]) + rel[1] * (step[i][1] - step[j][1]))
+                        / (dist * dt)
+                } else {
+                    0.0
+                };
+                let need = need + brake(i, 0.5 * closing) + brake(j, 0.5 * closing);
+                if dist >= need {
+                    continue;
+                }
+                let u = if dist > 1e-12 {
+                    [rel[0] / dist, rel[1] / dist]
+                } else {
+                    let dd = d[0].hypot(d[1]).max(1e-12);
+                    [d[0] / dd, d[1] / dd]
+                };
+                let half = 0.5 * (need - dist);
+                for c in 0..2 {
+                    step[i][c] = (step[i][c] + half * u[c]).clamp(lo[i][c], hi[i][c]);
+                    step[j][c] = (step[j][c] - half * u[c]).clamp(lo[j][c], hi[j][c]);
+                }
+                moved[i] = true;
+                moved[j] = true;
+                any = true;
+            }
+            if !any {
+                break;
+            }
+        }
+        for i in (0..n).filter(|&i| moved[i]) {
+            let r = &agents[i].robot;
+            for c in 0..2 {
+                let v = step[i][c] / dt;
+                let f = (v - vel[i][c]) * r.mass / dt + r.drag * vel[i][c];
+                actions[i][c] = if r.max_force > 0.0 {
+                    (f / r.max_force).clamp(-1.0, 1.0)
+                } else {
+                    0.0
+                };
             }
         }
     }

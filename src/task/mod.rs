@@ -523,6 +523,9 @@ impl Env {
             if a.spec.reflex_gain != 0.0 {
                 a.reflex(&live_view(&self.sim, &self.teams), &mut self.actions);
             }
+            if a.spec.shield_range != 0.0 {
+                a.shield(&self.sim, &self.teams, &mut self.actions);
+            }
         }
         let contacts = self.sim.step(&self.actions)?.clone();
         std::mem::swap(&mut self.potentials, &mut self.prev_potentials);

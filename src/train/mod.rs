@@ -912,6 +912,13 @@ impl Trainer {
                     "difference_reward": a.difference_reward,
                     "crowding_difference": a.crowding_difference})
             });
+        let dynamics = asm
+            .filter(|a| a.reflex_gain != 0.0 || a.shield_range != 0.0)
+            .map_or(null.clone(), |a| {
+                serde_json::json!({"kind": "avoidance under the policy, part of the robots' dynamics",
+                    "reflex_gain": a.reflex_gain, "reflex_range": a.reflex_range,
+                    "shield_range": a.shield_range})
+            });
         let team_reward = asm.filter(|a| a.team_reward != 0.0).map_or(null, |a| {
             serde_json::json!({"kind": "team share of the 0/1 reward",
                 "reward": "(1 - team_reward) * own + team_reward * mean over the team",
@@ -923,6 +930,7 @@ impl Trainer {
             "reward_cost": cost,
             "reward_team": team_reward,
             "reward_difference": difference,
+            "dynamics": dynamics,
             "task": env.task().name(),
             "world": crate::io::card_path(&self.world.file),
             "world_hash": self.world.hash,

@@ -238,6 +238,29 @@ impl World {
         Self::from_str(&text, path)
     }
 
+    /// Load a world file with settings overridden, each `KEY=VALUE` (`--set` on the command line): `KEY`
+    /// a dotted path into the file's tables (`task.shield_range`, `physics.dt`; a number picks an entry
+    /// of an array of tables, `population.0.count`), `VALUE` a TOML value (`1.01`, `true`, `"star"`,
+    /// `[0.0, 1.0]`; a bare word is taken as a string). A key must name a setting the file's format has,
+    /// but the file need not set it. The world is then validated as if the file said so. Without
+    /// overrides this is [`Self::load`]; with them the world's hash is that of the edited TOML.
+    pub fn load_with(path: impl AsRef<Path>, sets: &[String]) -> Result<World> {
+        let path = path.as_ref();
+        if sets.is_empty() {
+            return Self::load(path);
+        }
+        let text = crate::io::read_text(path)?;
+        let mut doc: toml::Table =
+            toml::from_str(&text).map_err(|e| crate::io::toml_error(path, &text, &e))?;
+        for set in sets {
+            apply_set(&mut doc, set).map_err(|m| Error::input(path, "--set", set, m))?;
+        }
+        let edited = toml::to_string(&doc).map_err(|e| {
+            Error::input(path, "--set", sets.join(" "), format!("cannot write: {e}"))
+        })?;
+        Self::from_str(&edited, path)
+    }
+
     /// Parse a world from TOML text; `path` names it in errors and anchors relative robot paths.
     pub fn from_str(text: &str, path: &Path) -> Result<World> {
         let spec: WorldFile =
@@ -454,6 +477,65 @@ impl World {
             p.team = w.teams.iter().position(|t| *t == p.spec.team).unwrap_or(0);
         }
         w
+    }
+}
+
+/// Apply one `KEY=VALUE` override of [`World::load_with`] to a parsed world file.
+fn apply_set(doc: &mut toml::Table, set: &str) -> std::result::Result<(), String> {
+    let (key, value) = set
+        .split_once('=')
+        .ok_or_else(|| "expected KEY=VALUE, e.g. task.shield_range=1.01".to_string())?;
+    let (key, value) = (key.trim(), value.trim());
+    let value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
+        Err(_) => toml::Value::String(value.into()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("{key:?} is not a dotted key"));
+    }
+    set_at(doc, &parts, value, "")
+}
+
+/// Set `value` at the dotted path `parts` below `table`, whose own path is `prefix`.
+fn set_at(
+    table: &mut toml::Table,
+    parts: &[&str],
+    value: toml::Value,
+    prefix: &str,
+) -> std::result::Result<(), String> {
+    let Some((&first, rest)) = parts.split_first() else {
+        return Err("empty key".into());
+    };
+    let here = if prefix.is_empty() {
+        first.to_string()
+    } else {
+        format!("{prefix}.{first}")
+    };
+    if rest.is_empty() {
+        table.insert(first.to_string(), value);
+        return Ok(());
+    }
+    match table.get_mut(first) {
+        None => Err(format!("the file has no {here:?}")),
+        Some(toml::Value::Table(t)) => set_at(t, rest, value, &here),
+        Some(toml::Value::Array(items)) => {
+            let i: usize = rest[0]
+                .parse()
+                .map_err(|_| format!("{here:?} is a list: give an index, {here}.0.KEY"))?;
+            let n = items.len();
+            let item = items
+                .get_mut(i)
+                .ok_or_else(|| format!("{here:?} has {n} entries, no index {i}"))?;
+            let t = item
+                .as_table_mut()
+                .ok_or_else(|| format!("{here}.{i} is not a table"))?;
+            if rest.len() < 2 {
+                return Err(format!("{here}.{i} needs a key after it"));
+            }
+            set_at(t, &rest[1..], value, &format!("{here}.{i}"))
+        }
+        Some(_) => Err(format!("{here:?} is not a table")),
     }
 }
 
