@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Choose the model snapshot of a training run on validation seeds, and copy it out as the model.
 
-Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--install] [--reuse]
+Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--set KEY=VALUE]... [--install] [--reuse]
 (the binary: $SWARMLENS_BIN, default target/release/swarmlens)
 
 NAME is assembly, pursuit_open, pursuit_open_body or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
@@ -22,6 +22,9 @@ issue's behaviour targets for the model:
   4), and the confined-arena critic (`swarmlens explain confined --seed S` on each validation seed, issue 5)
   above its at-wall value in >= 90% of prey-steps on average; tie-break: the sum of the two millings.
 
+`--set KEY=VALUE` (repeatable) overrides a setting of every world the snapshots are run in, as `swarmlens
+eval --set` does (e.g. `task.shield_range=1.01` for a policy trained under the safety shield).
+
 The snapshot meeting most targets (on the validation means) wins; ties go to the tie-break. The table of
 every snapshot is written to RUN_DIR/selection.csv and the choice to RUN_DIR/selection.json; with
 --install the chosen directory is copied over models/NAME (keeping its train.toml, README.md, eval/ and
@@ -38,12 +41,14 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("SWARMLENS_BIN", os.path.join(ROOT, "target", "release", "swarmlens"))
+# `--set KEY=VALUE` arguments for every eval and explain run (main fills it)
+SET_ARGS = []
 
 
 def evaluate(model, world, episodes, seed, extra, tmp):
     out = os.path.join(tmp, "eval")
     cmd = [BIN, "eval", "--model", model, "--world", os.path.join(ROOT, world),
-           "--episodes", str(episodes), "--seed", str(seed), "--out", out] + extra
+           "--episodes", str(episodes), "--seed", str(seed), "--out", out] + extra + SET_ARGS
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     with open(os.path.join(out, "summary.json")) as f:
         return json.load(f)
@@ -70,7 +75,8 @@ def score(name, model, episodes, seed, tmp):
         out = os.path.join(tmp, "critic")
         subprocess.run([BIN, "explain", "critic", "--model", model,
                         "--world", os.path.join(ROOT, "worlds/star_assembly.toml"), "--seed", str(seed),
-                        "--seeds", str(min(episodes, 10)), "--out", out], check=True, stdout=subprocess.DEVNULL)
+                        "--seeds", str(min(episodes, 10)), "--out", out] + SET_ARGS, check=True,
+                       stdout=subprocess.DEVNULL)
         with open(os.path.join(out, "summary.json")) as f:
             c = json.load(f)
         row["critic_in_above_out"] = float(c["in_shape_mean_above_out_shape_at_every_step"])
@@ -106,7 +112,7 @@ def score(name, model, episodes, seed, tmp):
         for s in range(seed, seed + episodes):
             out = os.path.join(tmp, "confined")
             subprocess.run([BIN, "explain", "confined", "--model", model, "--world", os.path.join(ROOT, world),
-                            "--seed", str(s), "--out", out], check=True, stdout=subprocess.DEVNULL)
+                            "--seed", str(s), "--out", out] + SET_ARGS, check=True, stdout=subprocess.DEVNULL)
             with open(os.path.join(out, "summary.json")) as f:
                 fractions.append(json.load(f)["fraction_critic_above_wall_value"])
         row["confined_critic_above_wall"] = sum(fractions) / len(fractions)
@@ -124,10 +130,14 @@ def main():
     ap.add_argument("run")
     ap.add_argument("--episodes", type=int, default=5)
     ap.add_argument("--seed", type=int, default=2000)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a setting of every world the snapshots run in (swarmlens eval --set)")
     ap.add_argument("--install", action="store_true")
     ap.add_argument("--reuse", action="store_true",
                     help="take the figures from an earlier run's RUN_DIR/selection.csv instead of evaluating")
     a = ap.parse_args()
+    for kv in a.set:
+        SET_ARGS.extend(["--set", kv])
     snaps = os.path.join(a.run, "snapshots")
     dirs = sorted(os.path.join(snaps, d) for d in os.listdir(snaps)) if os.path.isdir(snaps) else []
     final = os.path.join(a.run, "model")
@@ -152,7 +162,7 @@ def main():
         w.writeheader()
         w.writerows(rows)
     choice = {"chosen": best["model"], "validation_seeds": [a.seed, a.seed + a.episodes - 1],
-              "episodes": a.episodes, "figures": best}
+              "episodes": a.episodes, "set": a.set, "figures": best}
     with open(os.path.join(a.run, "selection.json"), "w") as f:
         json.dump(choice, f, indent=2)
     print("chosen:", json.dumps(choice))

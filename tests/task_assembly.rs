@@ -694,3 +694,65 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
     assert_refused("shield_range = 2.5", "shield_range");
     assert_refused("shield_range = -1.0", "shield_range");
 }
+
+#[test]
+fn under_the_shield_a_random_swarm_keeps_its_spacing() {
+    // the star world, 30 robots (half of them starting in a cluster), every robot driven by random
+    // forces, which keep changing direction (far harsher than a policy)
+    let root = common::root();
+    let run = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let world =
+            swarmlens::world::World::load_with(root.join("worlds/star_assembly.toml"), &sets)
+                .unwrap();
+        let mut env = swarmlens::task::Env::new(&world, 5).unwrap();
+        let r_avoid = match env.task() {
+            swarmlens::task::Task::Assembly(a) => a.r_avoid(),
+            _ => unreachable!(),
+        };
+        let mut rng = swarmlens::control::Random::new(5, 0);
+        let mut actions = vec![0.0f32; 60];
+        let (mut close, mut worst) = (Vec::new(), 0.0f64);
+        for _ in 0..300 {
+            let before = env.sim().positions().to_vec();
+            rng.fill(&mut actions);
+            env.step(&[&actions]).unwrap();
+            let after = env.sim().positions();
+            let d =
+                |p: &[[f64; 2]], i: usize, j: usize| (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]);
+            let mut n = 0;
+            for i in 0..30 {
+                for j in i + 1..30 {
+                    let d1 = d(after, i, j);
+                    n += usize::from(d1 < r_avoid);
+                    // how far a pair that started the step at least 1.01 r_avoid apart ends inside it
+                    if d(&before, i, j) >= 1.01 * r_avoid {
+                        worst = worst.max(1.0 - d1 / (1.01 * r_avoid));
+                    }
+                }
+            }
+            close.push(n);
+        }
+        (close, worst)
+    };
+    let (free, _) = run(&[]);
+    let (shielded, worst) = run(&["task.shield_range=1.01"]);
+    // the cluster starts with close pairs in both; the shield takes them apart and keeps them apart
+    assert!(
+        free[0] > 5 && shielded[0] > 5,
+        "{} {}",
+        free[0],
+        shielded[0]
+    );
+    let late = |c: &[usize]| c[100..].iter().sum::<usize>();
+    assert!(late(&free) > 200, "{}", late(&free));
+    assert!(
+        late(&shielded) * 50 < late(&free),
+        "{} vs {}",
+        late(&shielded),
+        late(&free)
+    );
+    // where the force box cannot stop a pair (a robot squeezed between neighbours or pinned at a wall),
+    // it ends a little inside the range, never deep
+    assert!(worst < 0.15, "{worst}");
+}

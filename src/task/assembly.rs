@@ -152,8 +152,10 @@ pub struct AssemblySpec {
     /// team ends the step at least `R = shield_range * r_avoid` apart (a pair already closer than `R` must
     /// close half its shortfall) plus the distance full force and drag need to stop the pair from the
     /// closing speed it is left with, each robot staying within what its force box and speed cap reach. The
-    /// actions are then the forces that reach the moved predictions ([`Assembly::shield`]). Observations
-    /// and stored actions stay the policy's own.
+    /// actions are then the forces that reach the moved predictions ([`Assembly::shield`]). It looks one
+    /// step ahead: where the force box cannot stop a pair (a robot squeezed between neighbours or pinned
+    /// at a wall), the pair ends a little inside the range. Observations and stored actions stay the
+    /// policy's own.
     #[serde(default)]
     pub shield_range: f64,
 }
@@ -703,8 +705,8 @@ impl Assembly {
     /// Apply the safety shield ([`AssemblySpec::shield_range`]) to `actions` (one per agent of `sim`, in
     /// action units), whose team indices are `teams`. Robots that are not holonomic, and robots whose
     /// prediction no pair moves, keep their actions bit for bit. The prediction is exact for one substep
-    /// (`v' = clip(v + (f - drag v) dt / m)`, `x' = x + v' dt`, Rapier's contacts aside); with more
-    /// substeps it is that of one step of `dt`.
+    /// (`v' = clip(v + (f - drag v) dt / m)`, `x' = x + v' dt`, a walled arena's walls stopping the body,
+    /// other contacts aside); with more substeps it is that of one step of `dt`.
     pub fn shield(&self, sim: &crate::sim::Sim, teams: &[usize], actions: &mut [[f64; 2]]) {
         /// Gauss-Seidel sweeps over the pairs.
         const SWEEPS: usize = 10;
@@ -726,9 +728,22 @@ impl Assembly {
                         .clamp(-r.max_speed, r.max_speed)
                         * dt
                 };
-                step[i][c] = next(actions[i][c].clamp(-1.0, 1.0));
-                lo[i][c] = next(-1.0);
-                hi[i][c] = next(1.0);
+                let (mut a, mut b) = (next(-1.0), next(1.0));
+                // a wall stops the robot where its body meets it
+                if let crate::world::Arena::Walled { half_width } = arena {
+                    let room = half_width - r.radius;
+                    let (wa, wb) = (a.max(-room - pos[i][c]), b.min(room - pos[i][c]));
+                    (a, b) = if wa <= wb {
+                        (wa, wb)
+                    } else if wb < a {
+                        (a, a)
+                    } else {
+                        (b, b)
+                    };
+                }
+                lo[i][c] = a;
+                hi[i][c] = b;
+                step[i][c] = next(actions[i][c].clamp(-1.0, 1.0)).clamp(a, b);
             }
         }
         // how far a robot moving at `v` along a line travels before full force and drag stop it
