@@ -6,6 +6,7 @@ fn main() {
     swarmlens::explain::report::run_example(
         "pursuit_open",
         "worlds/pursuit_open.toml",
+        &[],
         "models/pursuit_open",
         500,
         &[50, 150, 400],

@@ -6,6 +6,7 @@ fn main() {
     swarmlens::explain::report::run_example(
         "pursuit_walled",
         "worlds/pursuit_walled.toml",
+        &[],
         "models/pursuit_walled",
         500,
         &[50, 150, 400],

@@ -9,6 +9,7 @@ fn report(out: &std::path::Path, seed: u64) -> serde_json::Value {
     let root = common::root();
     run_report(
         &root.join("worlds/star_assembly.toml"),
+        &["task.shield_range=1.01".to_string()],
         &root.join("models/assembly"),
         out,
         seed,
@@ -44,6 +45,7 @@ fn the_star_report_writes_critic_maps_statistics_and_a_gif_and_repeats() {
     let gif = std::fs::read(a.join("run.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
     assert_eq!(s["steps"], 40);
+    assert_eq!(s["set"][0], "task.shield_range=1.01");
     let m = &s["final_metrics"];
     let cov = m["coverage"].as_f64().unwrap();
     assert!(cov > 0.0 && cov <= 1.0, "{m}");
@@ -66,7 +68,7 @@ fn the_star_report_writes_critic_maps_statistics_and_a_gif_and_repeats() {
 }
 
 #[test]
-fn the_examples_take_model_seed_and_out_from_the_command_line() {
+fn the_examples_take_model_seed_out_and_world_overrides_from_the_command_line() {
     let args =
         |v: &[&str]| ExampleArgs::parse(v.iter().map(|s| s.to_string()), "star", "models/assembly");
     let d = args(&[]).unwrap();
@@ -80,8 +82,11 @@ fn the_examples_take_model_seed_and_out_from_the_command_line() {
         "7",
         "--out",
         "x",
+        "--set",
+        "task.shield_range=0",
     ])
     .unwrap();
+    assert_eq!(o.sets, ["task.shield_range=0"]);
     assert_eq!(
         o.model,
         std::path::PathBuf::from("models/assembly_from_rule")
@@ -91,6 +96,7 @@ fn the_examples_take_model_seed_and_out_from_the_command_line() {
         (&["--seed", "x"][..], "seed"),
         (&["--seed"][..], "seed"),
         (&["--bogus"][..], "argument"),
+        (&["--set"][..], "set"),
     ] {
         let e = args(bad).unwrap_err().to_string();
         assert!(e.contains(field), "{bad:?}: {e}");

@@ -133,6 +133,7 @@ pub fn draw_map(
 #[allow(clippy::too_many_arguments)]
 pub fn run_report(
     world: &Path,
+    sets: &[String],
     model: &Path,
     out: &Path,
     seed: u64,
@@ -142,7 +143,7 @@ pub fn run_report(
     output: &str,
 ) -> Result<serde_json::Value> {
     let start = std::time::Instant::now();
-    let world = World::load(world)?;
+    let world = World::load_with(world, sets)?;
     let model = Model::load(model)?;
     let mut env = Env::new(&world, seed)?;
     let team = world
@@ -283,6 +284,7 @@ pub fn run_report(
         .collect();
     let summary = serde_json::json!({
         "world": world.file.display().to_string(),
+        "set": sets,
         "model": model.dir.display().to_string(),
         "seed": seed,
         "steps": steps,
@@ -298,12 +300,14 @@ pub fn run_report(
 
 /// The body of the scene examples: [`run_report`] into `runs/NAME/` from the repository root, a headline
 /// and the output folder on stdout, or the error on stderr and exit code 2. The command line may replace
-/// the defaults: `--model DIR`, `--seed N`, `--out DIR` (e.g. `cargo run --release --example
-/// star_assembly -- --model models/assembly_from_rule`).
+/// the defaults: `--model DIR`, `--seed N`, `--out DIR`, `--set KEY=VALUE` after the example's own `sets`
+/// (e.g. `cargo run --release --example star_assembly -- --model models/assembly/stage3 --set
+/// task.shield_range=0`).
 #[allow(clippy::too_many_arguments)]
 pub fn run_example(
     name: &str,
     world: &str,
+    sets: &[&str],
     model: &str,
     steps: u64,
     map_steps: &[u64],
@@ -315,10 +319,17 @@ pub fn run_example(
         eprintln!("error: {e}");
         std::process::exit(2);
     };
-    let args =
+    let mut args =
         ExampleArgs::parse(std::env::args().skip(1), name, model).unwrap_or_else(|e| fail(&e));
+    // the example's own settings first, so that the command line's override them
+    args.sets = sets
+        .iter()
+        .map(|s| s.to_string())
+        .chain(args.sets)
+        .collect();
     match run_report(
         Path::new(world),
+        &args.sets,
         &args.model,
         &args.out,
         args.seed,
@@ -350,6 +361,9 @@ pub struct ExampleArgs {
     pub seed: u64,
     /// Output folder (`--out`; default `runs/NAME`).
     pub out: PathBuf,
+    /// World overrides (`--set KEY=VALUE`, repeatable, as `swarmlens sim --set`), applied after the
+    /// example's own.
+    pub sets: Vec<String>,
 }
 
 impl ExampleArgs {
@@ -363,6 +377,7 @@ impl ExampleArgs {
             model: PathBuf::from(model),
             seed: 1,
             out: Path::new("runs").join(name),
+            sets: Vec::new(),
         };
         let bad = |field: &str, why: String| {
             Error::input(format!("--{field}"), "command line", field, why)
@@ -376,20 +391,19 @@ impl ExampleArgs {
             match flag.as_str() {
                 "--model" => a.model = PathBuf::from(value("model")?),
                 "--out" => a.out = PathBuf::from(value("out")?),
+                "--set" => a.sets.push(value("set")?),
                 "--seed" => {
                     let v = value("seed")?;
                     a.seed = v
                         .parse()
                         .map_err(|_| bad("seed", format!("{v:?} is not a seed")))?;
                 }
-                o => {
-                    return Err(Error::input(
-                        o,
-                        "command line",
-                        "argument",
-                        "unknown (the examples take --model DIR, --seed N, --out DIR)",
-                    ))
-                }
+                o => return Err(Error::input(
+                    o,
+                    "command line",
+                    "argument",
+                    "unknown (the examples take --model DIR, --seed N, --out DIR, --set KEY=VALUE)",
+                )),
             }
         }
         Ok(a)
