@@ -76,3 +76,43 @@ fn every_committed_model_loads_into_the_world_it_is_evaluated_in() {
         assert!(teams > 0, "{}: no team of {world}", d.display());
     }
 }
+
+#[test]
+fn the_shipped_assembly_model_fills_the_star_spaced_under_its_shield_and_crowds_without() {
+    let dir = common::tempdir();
+    let eval = |sets: &[&str], out: &str| {
+        let mut args = vec![
+            "eval",
+            "--model",
+            "models/assembly",
+            "--world",
+            "worlds/star_assembly.toml",
+            "--episodes",
+            "3",
+            "--seed",
+            "1000",
+            "--steps",
+            "300",
+        ];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let out = dir.path().join(out);
+        args.extend(["--out", out.to_str().unwrap()]);
+        let o = common::swarmlens(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let f = |k: &str| s["final"][k]["mean"].as_f64().unwrap();
+        (f("coverage"), f("reward_collisions"))
+    };
+    // the card says how it is deployed
+    let card: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(common::root().join("models/assembly/model.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(card["dynamics"]["shield_range"], 1.01);
+    let (cov, close) = eval(&["task.shield_range=1.01"], "shield");
+    assert!(cov > 0.78 && close == 0.0, "{cov} {close}");
+    let (cov, close) = eval(&[], "free");
+    assert!(cov > 0.8 && close > 10.0, "{cov} {close}");
+}
