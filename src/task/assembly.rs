@@ -746,17 +746,15 @@ impl Assembly {
                 step[i][c] = next(actions[i][c].clamp(-1.0, 1.0)).clamp(a, b);
             }
         }
-        // how far a robot moving at `v` along a line travels before full force and drag stop it
+        // how far a robot moving at `v` along a line travels before full force and drag stop it (a robot
+        // without force cannot be steered: its box is one point, and it adds no braking distance)
         let brake = |i: usize, v: f64| {
             let r = &agents[i].robot;
-            if v <= 0.0 {
+            if v <= 0.0 || r.max_force <= 0.0 {
                 return 0.0;
             }
             if r.drag <= 0.0 {
                 return v * v * r.mass / (2.0 * r.max_force);
-            }
-            if r.max_force <= 0.0 {
-                return v * r.mass / r.drag;
             }
             let terminal = r.max_force / r.drag;
             (v - terminal * (v / terminal).ln_1p()) * r.mass / r.drag
