@@ -21,6 +21,10 @@ pub struct BenchArgs {
     /// World files (default: every shipped world in `worlds/`).
     #[arg(long)]
     pub world: Vec<PathBuf>,
+    /// Override a setting of every world measured, `KEY=VALUE` (repeatable, as `swarmlens sim --set`;
+    /// e.g. `task.shield_range=1.01` to time the safety shield).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Steps per environment.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
@@ -95,7 +99,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         return bench_train(a);
     }
     if what == "arm" || what == "critic-arm" {
-        return bench_arm(what);
+        return bench_arm(what, &a.set);
     }
     if what == "shap" {
         return bench_shap(a);
@@ -116,7 +120,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             a.world.clone()
         };
         for path in paths {
-            let w = World::load(&path)?;
+            let w = World::load_with(&path, &a.set)?;
             for (name, ns) in crate::baseline::bench_controllers(&w, a.steps)? {
                 println!(
                     "{}",
@@ -135,7 +139,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         ));
     }
     for w in &worlds {
-        let world = World::load(w)?;
+        let world = World::load_with(w, &a.set)?;
         for (t, envs) in [(1, 1), (threads, threads * a.envs_per_thread.max(1))] {
             let (rate, worst) = match what {
                 "sim" => bench_sim(&world, a.steps, t, envs)?,
@@ -147,6 +151,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                     "what": what,
                     "world": w.display().to_string(),
                     "world_hash": world.hash,
+                    "set": a.set,
                     "agents": world.agent_count(),
                     "threads": t,
                     "envs": envs,
@@ -300,7 +305,7 @@ fn bench_train(a: &BenchArgs) -> Result<()> {
 /// Time a 200 x 200 ARM (probe observations and the batched forward pass): `arm` is the prey's a_R in the
 /// 53-robot pursuit world with `models/pursuit_open`, `critic-arm` the critic in the 30-robot star world with
 /// `models/assembly`, each at step 80 of a policy run.
-fn bench_arm(what: &str) -> Result<()> {
+fn bench_arm(what: &str, sets: &[String]) -> Result<()> {
     use crate::explain::arm::{arm, ArmOutput, ArmSpec};
     use crate::explain::probe::ProbeState;
     let root = if Path::new("models").is_dir() {
@@ -323,7 +328,7 @@ fn bench_arm(what: &str) -> Result<()> {
             ArmOutput::Critic,
         )
     };
-    let w = World::load(root.join(world))?;
+    let w = World::load_with(root.join(world), sets)?;
     let m = crate::policy::model::Model::load(root.join(model))?;
     let mut env = Env::new(&w, 1)?;
     let spec = crate::control::ControllerSpec::parse("policy")?;
