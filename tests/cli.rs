@@ -1023,6 +1023,29 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["agents"], 5);
     assert_eq!(s["set"][1], "population.1.count=3");
+    // bench measures the edited world, and says so
+    let o = swarmlens(&[
+        "bench",
+        "--what",
+        "env",
+        "--world",
+        "worlds/star_assembly.toml",
+        "--steps",
+        "5",
+        "--threads",
+        "1",
+        "--envs-per-thread",
+        "1",
+        "--set",
+        "population.0.count=2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().next().unwrap()).unwrap();
+    assert_eq!(
+        (line["agents"].as_u64(), line["set"][0].as_str()),
+        (Some(17), Some("population.0.count=2"))
+    );
     assert_bad_input(
         &[
             "eval",
