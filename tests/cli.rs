@@ -977,6 +977,17 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
     };
     assert_eq!(a.shield_range, 1.01);
     assert_eq!(w.spec.physics.dt, 0.05);
+    // a table the file leaves to its defaults is created
+    let dir = common::tempdir();
+    let bare = dir.path().join("bare.toml");
+    let robot = root.join("robots/omni_disc.urdf");
+    let text = format!(
+        "[arena]\nkind = \"walled\"\nhalf_width = 1.0\n[[population]]\nname = \"a\"\nteam = \"a\"\nrobot = {:?}\ncount = 2\n",
+        robot.display().to_string()
+    );
+    std::fs::write(&bare, text).unwrap();
+    let defaults = World::load_with(&bare, &["physics.dt=0.02".to_string()]).unwrap();
+    assert_eq!(defaults.spec.physics.dt, 0.02);
     assert_eq!(w.agent_count(), 15 + 4);
     assert_ne!(w.hash, plain.hash);
     // everything else as in the file

@@ -516,10 +516,16 @@ fn set_at(
         table.insert(first.to_string(), value);
         return Ok(());
     }
-    match table.get_mut(first) {
-        None => Err(format!("the file has no {here:?}")),
-        Some(toml::Value::Table(t)) => set_at(t, rest, value, &here),
-        Some(toml::Value::Array(items)) => {
+    if !table.contains_key(first) && rest[0].parse::<usize>().is_ok() {
+        return Err(format!("the file has no {here:?} list"));
+    }
+    // a table the file leaves to its defaults is created (an unknown one is refused when the world is read)
+    let entry = table
+        .entry(first.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    match entry {
+        toml::Value::Table(t) => set_at(t, rest, value, &here),
+        toml::Value::Array(items) => {
             let i: usize = rest[0]
                 .parse()
                 .map_err(|_| format!("{here:?} is a list: give an index, {here}.0.KEY"))?;
@@ -535,7 +541,7 @@ fn set_at(
             }
             set_at(t, &rest[1..], value, &format!("{here}.{i}"))
         }
-        Some(_) => Err(format!("{here:?} is not a table")),
+        _ => Err(format!("{here:?} is not a table")),
     }
 }
 
