@@ -534,13 +534,16 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
     let peak = means[100..150].iter().copied().fold(f64::MIN, f64::max);
     assert!((s["peak_100_150"].as_f64().unwrap() - peak).abs() < 1e-6);
     assert!(s.get("steps_after_150_back_below_0.07").is_some());
-    run(
+    // the shipped assembly model, under the shield it is deployed with: the summary says what it ran
+    let s = run(
         &[
             "critic",
             "--model",
             "models/assembly",
             "--world",
             "worlds/star_assembly.toml",
+            "--set",
+            "task.shield_range=1.01",
             "--seeds",
             "2",
             "--steps",
@@ -556,6 +559,9 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "critic_step20.png",
         ],
     );
+    assert_eq!(s["set"][0], "task.shield_range=1.01");
+    assert_eq!(s["world"], "worlds/star_assembly.toml");
+    assert_eq!(s["model"], "models/assembly");
     let s = run(
         &[
             "fig5f",

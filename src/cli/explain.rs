@@ -446,7 +446,7 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
     check_args(a)?;
     let existed = a.out.exists();
     create_dir(&a.out)?;
-    let summary = match figure(a) {
+    let mut summary = match figure(a) {
         Ok(s) => s,
         Err(e) => {
             // an output directory made by this run goes again if nothing was written to it
@@ -456,6 +456,16 @@ pub fn run(a: &ExplainArgs) -> Result<()> {
             return Err(e);
         }
     };
+    // what the figure was made from, with the world's overrides
+    if let Some(o) = summary.as_object_mut() {
+        if let Some(w) = &a.world {
+            o.entry("world").or_insert(w.display().to_string().into());
+        }
+        if let Some(m) = &a.model {
+            o.entry("model").or_insert(m.display().to_string().into());
+        }
+        o.entry("set").or_insert(a.set.clone().into());
+    }
     crate::io::write_json(a.out.join("summary.json"), &summary)?;
     println!("{summary}");
     Ok(())
