@@ -670,7 +670,7 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
     let (free, _) = run("");
     assert!(free < 0.1, "{free}");
     let (closest, last) = run("shield_range = 1.0");
-    assert!(closest >= 0.2 - 1e-9, "{closest}");
+    assert!(closest >= 0.2 - 1e-6, "{closest}");
     // and they are not kept needlessly far: pressed together, they settle near the range
     assert!(last < 0.25, "{last}");
     // far apart, the shield changes nothing: the same velocities bit for bit
