@@ -16,9 +16,10 @@
 //!   only the observation's 6 nearest (at the spacings that matter, 0.3 m, there are rarely more).
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
-//! allows (a holonomic drive: `f = drag v* + m (v* - v) / dt`, each component clipped to the box), as the
-//! paper's velocity-controlled robots. Sun et al. add a velocity-consensus term for their second-order
-//! robots; here the one-step velocity control damps instead. The controller is deterministic: no noise.
+//! allows (a holonomic drive: `f = drag v + m (v* - v) / dt`, each component clipped to the box;
+//! [`crate::robot::Robot::action_to_reach`]), as the paper's velocity-controlled robots. Sun et al. add a
+//! velocity-consensus term for their second-order robots; here the one-step velocity control damps instead.
+//! The controller is deterministic: no noise.
 
 use super::{check, check_range, top_speed};
 use crate::control::Controller;
@@ -161,12 +162,7 @@ impl Controller for MeanShift {
             }
             let vel = sim.velocities()[i];
             for c in 0..2 {
-                let f = robot.drag * v[c] + robot.mass * (v[c] - vel[c]) / dt;
-                out[2 * k + c] = if robot.max_force > 0.0 {
-                    (f / robot.max_force).clamp(-1.0, 1.0) as f32
-                } else {
-                    0.0
-                };
+                out[2 * k + c] = robot.action_to_reach(vel[c], v[c], dt) as f32;
             }
         }
         self.team_pos = team_pos;

@@ -551,8 +551,8 @@ pub fn unicycle_action(
 }
 
 /// Holonomic actions `[f_x, f_y] / max_force` that would bring the velocity `vel` to `speed * top` along
-/// `desired` in one step of `dt` (`f = drag v* + mass (v* - v) / dt`, clipped per component); a zero
-/// `desired` brakes.
+/// `desired` in one step of `dt` ([`Robot::action_to_reach`] per component, clipped); a zero `desired`
+/// brakes.
 pub fn holonomic_action(
     r: &Robot,
     vel: [f64; 2],
@@ -562,17 +562,7 @@ pub fn holonomic_action(
 ) -> [f64; 2] {
     let u = unit_or(desired, [0.0, 0.0]);
     let target = speed * top_speed(r);
-    let mut a = [0.0; 2];
-    for c in 0..2 {
-        let v = target * u[c];
-        let f = r.drag * v + r.mass * (v - vel[c]) / dt;
-        a[c] = if r.max_force > 0.0 {
-            (f / r.max_force).clamp(-1.0, 1.0)
-        } else {
-            0.0
-        };
-    }
-    a
+    [0, 1].map(|c| r.action_to_reach(vel[c], target * u[c], dt))
 }
 
 /// Rotate `v` by `angle` rad.

@@ -134,6 +134,28 @@ pub struct Robot {
     pub drag: f64,
 }
 
+impl Robot {
+    /// One velocity component after a step of `h` s under the force component `f` (N): the simulation's
+    /// integrator, `clip(v + (f - drag v) h / mass)` at the speed cap.
+    #[inline]
+    pub fn next_velocity(&self, v: f64, f: f64, h: f64) -> f64 {
+        (v + (f - self.drag * v) * h / self.mass).clamp(-self.max_speed, self.max_speed)
+    }
+
+    /// The holonomic action component (force / `max_force`, clipped to [-1, 1]) that takes the velocity
+    /// component from `v` to `v_next` in one step of `h` s: [`Self::next_velocity`] solved for the force,
+    /// `f = drag v + mass (v_next - v) / h`. 0 for a robot without force.
+    #[inline]
+    pub fn action_to_reach(&self, v: f64, v_next: f64, h: f64) -> f64 {
+        let f = self.drag * v + self.mass * (v_next - v) / h;
+        if self.max_force > 0.0 {
+            (f / self.max_force).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+}
+
 impl RobotSpec {
     /// Load a robot from a URDF file (see [`urdf`] for the rules).
     pub fn from_urdf_file(path: impl Into<PathBuf>) -> Result<Self> {

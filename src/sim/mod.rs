@@ -234,10 +234,9 @@ impl Sim {
                         [thrust * th.cos(), thrust * th.sin()]
                     }
                 };
-                let s = r.max_speed;
                 let nv = [
-                    (v[0] + (f[0] - r.drag * v[0]) * h / r.mass).clamp(-s, s),
-                    (v[1] + (f[1] - r.drag * v[1]) * h / r.mass).clamp(-s, s),
+                    r.next_velocity(v[0], f[0], h),
+                    r.next_velocity(v[1], f[1], h),
                 ];
                 self.pw.bodies[self.bodies[i]]
                     .set_linvel(Vector::new(nv[0] as Real, nv[1] as Real), true);

@@ -723,11 +723,7 @@ impl Assembly {
         for i in (0..n).filter(|&i| shielded(i)) {
             let r = &agents[i].robot;
             for c in 0..2 {
-                let next = |a: f64| {
-                    (vel[i][c] + (r.max_force * a - r.drag * vel[i][c]) * dt / r.mass)
-                        .clamp(-r.max_speed, r.max_speed)
-                        * dt
-                };
+                let next = |a: f64| r.next_velocity(vel[i][c], r.max_force * a, dt) * dt;
                 let (mut a, mut b) = (next(-1.0), next(1.0));
                 // a wall stops the robot where its body meets it
                 if let crate::world::Arena::Walled { half_width } = arena {
@@ -824,15 +820,10 @@ impl Assembly {
             }
         }
         for i in (0..n).filter(|&i| moved[i]) {
-            let r = &agents[i].robot;
             for c in 0..2 {
-                let v = step[i][c] / dt;
-                let f = (v - vel[i][c]) * r.mass / dt + r.drag * vel[i][c];
-                actions[i][c] = if r.max_force > 0.0 {
-                    (f / r.max_force).clamp(-1.0, 1.0)
-                } else {
-                    0.0
-                };
+                actions[i][c] = agents[i]
+                    .robot
+                    .action_to_reach(vel[i][c], step[i][c] / dt, dt);
             }
         }
     }
