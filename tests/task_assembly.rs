@@ -33,6 +33,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         reflex_gain: 0.0,
         reflex_range: 1.1,
         shield_range: 0.0,
+        shield_cost: 0.0,
     }
 }
 
@@ -693,6 +694,58 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
     assert!((dist(&env) - 0.12).abs() < 1e-6, "{}", dist(&env));
     assert_refused("shield_range = 2.5", "shield_range");
     assert_refused("shield_range = -1.0", "shield_range");
+}
+
+#[test]
+fn the_shield_cost_charges_each_robot_for_how_far_the_shield_moved_its_action() {
+    // two robots 0.42 m apart on a diagonal, driven at each other at full force under a shield at 0.2 m:
+    // the shield brakes them. Each robot pays shield_cost times the change of its action, which the velocities
+    // give (mass 1 kg, 1 N per action unit, dt 0.1 s, no drag: the applied action is 10 dv). The cost
+    // changes the rewards only: the motion is the same bit for bit.
+    let run = |extra: &str, start_b: f64| {
+        let world = common::world(&two_robots([0.05, 0.05], [start_b, start_b], extra));
+        let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+        let mut out = Vec::new();
+        for _ in 0..40 {
+            let v0 = env.sim().velocities().to_vec();
+            let info = env.step(&[&[1.0, 1.0, -1.0, -1.0]]).unwrap();
+            let v1 = env.sim().velocities().to_vec();
+            let moved: Vec<f64> = (0..2)
+                .map(|i| {
+                    let given = if i == 0 { [1.0, 1.0] } else { [-1.0, -1.0] };
+                    let applied = [10.0 * (v1[i][0] - v0[i][0]), 10.0 * (v1[i][1] - v0[i][1])];
+                    (applied[0] - given[0]).hypot(applied[1] - given[1])
+                })
+                .collect();
+            out.push((
+                info.rewards[0].clone(),
+                moved,
+                env.sim().positions().to_vec(),
+            ));
+        }
+        out
+    };
+    let plain = run("shield_range = 1.0", 0.35);
+    let costly = run("shield_range = 1.0\nshield_cost = 0.5", 0.35);
+    let mut charged = 0;
+    for ((r0, moved, p0), (r1, _, p1)) in plain.iter().zip(&costly) {
+        assert_eq!(p0, p1);
+        for i in 0..2 {
+            let paid = (r0[i] - r1[i]) as f64;
+            assert!((paid - 0.5 * moved[i]).abs() < 1e-4, "{paid} {}", moved[i]);
+            charged += usize::from(paid > 0.01);
+        }
+    }
+    // the shield acted on both robots over several steps
+    assert!(charged >= 4, "{charged}");
+    // robots the shield leaves alone pay nothing
+    let far = run("shield_range = 1.0", 1.65);
+    let far_costly = run("shield_range = 1.0\nshield_cost = 0.5", 1.65);
+    for ((r0, _, _), (r1, _, _)) in far.iter().zip(&far_costly).take(5) {
+        assert_eq!(r0, r1);
+    }
+    assert_refused("shield_cost = 0.5", "shield_cost");
+    assert_refused("shield_range = 1.0\nshield_cost = -0.5", "shield_cost");
 }
 
 #[test]

@@ -158,6 +158,14 @@ pub struct AssemblySpec {
     /// policy's own.
     #[serde(default)]
     pub shield_range: f64,
+    /// A cost per step of `shield_cost` times how far the shield moved the robot's action (the Euclidean
+    /// norm of the change, in action units: pushing at full force straight into a neighbour the shield
+    /// stops costs about `shield_cost`), subtracted from the reward: a shield with punishment (Alshiekh
+    /// et al. 2018). Under a shield a robot that presses into its neighbours loses nothing by the 0/1
+    /// reward, since the shield keeps it spaced; this cost tells the critic (and the actor) which actions
+    /// the shield had to correct. 0 (the default): none. Needs `shield_range > 0`.
+    #[serde(default)]
+    pub shield_cost: f64,
 }
 
 fn default_reflex_range() -> f64 {
@@ -240,6 +248,7 @@ impl Assembly {
             ("difference_reward", spec.difference_reward),
             ("crowding_difference", spec.crowding_difference),
             ("reflex_gain", spec.reflex_gain),
+            ("shield_cost", spec.shield_cost),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
@@ -255,6 +264,15 @@ impl Assembly {
             return Err(bad(
                 "shield_range",
                 format!("must be in [0, 2], got {}", spec.shield_range),
+            ));
+        }
+        if spec.shield_cost != 0.0 && spec.shield_range == 0.0 {
+            return Err(bad(
+                "shield_cost",
+                format!(
+                    "is {} but there is no shield (shield_range = 0): the cost would never apply",
+                    spec.shield_cost
+                ),
             ));
         }
         if !(spec.reflex_range.is_finite() && spec.reflex_range > 0.0 && spec.reflex_range <= 2.0) {

@@ -177,6 +177,9 @@ pub struct Env {
     prev_potentials: Vec<f64>,
     /// Per-robot crowding-difference payments of the step (assembly).
     penalty: Vec<f64>,
+    /// The actions of the step as the shield got them, before it moved any (assembly with a
+    /// `shield_cost`).
+    shield_given: Vec<[f64; 2]>,
     scratch: Scratch,
 }
 
@@ -291,6 +294,7 @@ impl Env {
             potentials: vec![0.0; n],
             prev_potentials: vec![0.0; n],
             penalty: Vec::new(),
+            shield_given: Vec::new(),
             scratch: Scratch::default(),
         };
         env.reset(seed)?;
@@ -524,6 +528,10 @@ impl Env {
                 a.reflex(&live_view(&self.sim, &self.teams), &mut self.actions);
             }
             if a.spec.shield_range != 0.0 {
+                // the actions the shield is given, for its cost
+                if a.spec.shield_cost != 0.0 {
+                    self.shield_given.clone_from(&self.actions);
+                }
                 a.shield(&self.sim, &self.teams, &mut self.actions);
             }
         }
@@ -582,6 +590,10 @@ impl Env {
                             * a.intrusion(&view, &view.observer(i), &mut self.scratch.asm);
                     }
                     *r -= self.penalty[i];
+                    if a.spec.shield_cost != 0.0 {
+                        let (g, d) = (self.shield_given[i], self.actions[i]);
+                        *r -= a.spec.shield_cost * (d[0] - g[0]).hypot(d[1] - g[1]);
+                    }
                 }
             }
             Task::Free => {}

@@ -899,11 +899,13 @@ impl Trainer {
                     "potential": "-weight * distance outside the shape - spacing_weight * sum over the nearest neighbours of max(0, r_avoid - distance)",
                     "weight": a.shaping, "spacing_weight": a.spacing_shaping, "gamma": a.shaping_gamma})
             });
-        let cost = asm.filter(|a| a.spacing_cost != 0.0).map_or(null.clone(), |a| {
-            serde_json::json!({"kind": "spacing cost per step",
-                "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance)",
-                "spacing_cost": a.spacing_cost})
-        });
+        let cost = asm
+            .filter(|a| a.spacing_cost != 0.0 || a.shield_cost != 0.0)
+            .map_or(null.clone(), |a| {
+                serde_json::json!({"kind": "costs per step",
+                    "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance) - shield_cost * |shielded action - policy action|",
+                    "spacing_cost": a.spacing_cost, "shield_cost": a.shield_cost})
+            });
         let difference = asm
             .filter(|a| a.difference_reward != 0.0 || a.crowding_difference != 0.0)
             .map_or(null.clone(), |a| {
