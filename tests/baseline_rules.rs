@@ -446,3 +446,46 @@ fn rules_see_minimum_images_on_the_torus() {
     }
     assert!((polarisation(&out) - 1.0).abs() < 1e-12);
 }
+
+#[test]
+fn neighbour_lists_from_the_cell_grid_are_every_pair_within_the_radius() {
+    use rand::{Rng, SeedableRng};
+    use swarmlens::baseline::neighbours::Neighbours;
+    // more than 64 agents take the grid: wrapping on the torus, over the bounding box in a walled arena
+    // (clustered, with a far outlier, so that most cells are empty); fewer take the pair loop. Either way
+    // the lists are exactly the brute-force pairs closer than the radius, by increasing index.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for (arena, n, radius) in [
+        (Arena::Torus { size: 2.0 }, 400, 0.3),
+        (Arena::Torus { size: 2.0 }, 400, 0.9),
+        (Arena::Walled { half_width: 2.4 }, 300, 0.35),
+        (Arena::Walled { half_width: 2.4 }, 300, 5.0),
+        (Arena::Walled { half_width: 2.4 }, 40, 0.35),
+    ] {
+        let h = match arena {
+            Arena::Torus { size } => size / 2.0,
+            Arena::Walled { half_width } => half_width,
+        };
+        let mut pos: Vec<[f64; 2]> = (0..n)
+            .map(|_| [rng.random_range(-h..h) * 0.4, rng.random_range(-h..h) * 0.4])
+            .collect();
+        pos[7] = [h * 0.99, -h * 0.99];
+        let mut nb = Neighbours::default();
+        nb.build_at(arena, &pos, radius);
+        let mut total = 0;
+        for i in 0..n {
+            let want: Vec<(u32, f64)> = (0..n)
+                .filter(|&j| j != i && arena.distance(pos[i], pos[j]) < radius)
+                .map(|j| (j as u32, arena.distance(pos[i], pos[j])))
+                .collect();
+            let got: Vec<(u32, f64)> = nb.of(i).iter().map(|x| (x.j, x.dist)).collect();
+            assert_eq!(got.len(), want.len(), "{arena:?} agent {i}");
+            for ((gj, gd), (wj, wd)) in got.iter().zip(&want) {
+                assert_eq!(gj, wj, "{arena:?} agent {i}");
+                assert!((gd - wd).abs() < 1e-12, "{arena:?} agent {i}: {gd} {wd}");
+            }
+            total += got.len();
+        }
+        assert!(total > 0, "{arena:?}");
+    }
+}

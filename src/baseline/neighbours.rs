@@ -2,9 +2,10 @@
 //!
 //! One pass builds, for every agent, the list of the other agents within a radius, with their minimum-image
 //! displacement and distance, sorted by agent index (so sums over neighbours do not depend on how they were
-//! found). Periodic arenas with at least three cells of the radius per side use a cell grid (`O(N)` per
-//! build at fixed density, what the 400-particle Vicsek runs need); everything else is checked pair by pair
-//! (`O(N^2)`, cheaper for the 50 prey of the pursuit worlds).
+//! found). More than 64 agents use a cell grid of the radius (`O(N)` per build at fixed density, what the
+//! 400-particle Vicsek runs and large shielded swarms need): on a torus one that wraps, with at least three
+//! cells per side; in a walled arena one over the agents' bounding box. Fewer agents, or a torus too small
+//! for three cells, are checked pair by pair (`O(N^2)`, cheaper for the 50 prey of the pursuit worlds).
 
 use super::Frame;
 use crate::world::Arena;
@@ -53,6 +54,18 @@ fn delta(period: Option<f64>, p: [f64; 2], q: [f64; 2]) -> [f64; 2] {
     d
 }
 
+/// Cells per side at most (a bound on the grid's memory when the radius is tiny against the spread).
+const MAX_CELLS: usize = 1024;
+
+/// A cell grid: cell `(x, y)` covers `origin + [x, x + 1) * cell` (clamped at the edges unless it wraps).
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    origin: [f64; 2],
+    cell: [f64; 2],
+    cells: [usize; 2],
+    wrap: bool,
+}
+
 /// Neighbour lists of every agent of a frame (compressed rows), rebuilt by [`Neighbours::build`].
 #[derive(Debug, Default, Clone)]
 pub struct Neighbours {
@@ -64,29 +77,69 @@ pub struct Neighbours {
 }
 
 impl Neighbours {
-    /// Rebuild the lists: every pair of agents strictly closer than `radius`.
+    /// Rebuild the lists: every pair of agents of `frame` strictly closer than `radius`.
     pub fn build(&mut self, frame: &Frame, radius: f64) {
-        let n = frame.pos.len();
+        self.build_at(frame.arena, frame.pos, radius);
+    }
+
+    /// [`Self::build`] for bare positions `pos` in `arena`.
+    pub fn build_at(&mut self, arena: Arena, pos: &[[f64; 2]], radius: f64) {
+        let n = pos.len();
         self.start.clear();
         self.items.clear();
         self.start.reserve(n + 1);
-        let cells = match frame.arena {
-            Arena::Torus { size } if radius > 0.0 => (size / radius).floor() as usize,
-            _ => 0,
-        };
-        if cells >= 3 && n > 64 {
-            self.build_grid(frame, radius, cells);
-        } else {
-            self.build_pairs(frame, radius);
+        if n <= 64 || !(radius > 0.0 && radius.is_finite()) {
+            return self.build_pairs(arena, pos, radius);
         }
+        let grid = match arena {
+            Arena::Torus { size } => {
+                let cells = (size / radius).floor() as usize;
+                if cells < 3 {
+                    return self.build_pairs(arena, pos, radius);
+                }
+                let cells = cells.min(MAX_CELLS);
+                Grid {
+                    origin: [-size / 2.0; 2],
+                    cell: [size / cells as f64; 2],
+                    cells: [cells; 2],
+                    wrap: true,
+                }
+            }
+            Arena::Walled { .. } => {
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for p in pos {
+                    for c in 0..2 {
+                        lo[c] = lo[c].min(p[c]);
+                        hi[c] = hi[c].max(p[c]);
+                    }
+                }
+                if !(lo[0].is_finite()
+                    && lo[1].is_finite()
+                    && hi[0].is_finite()
+                    && hi[1].is_finite())
+                {
+                    return self.build_pairs(arena, pos, radius);
+                }
+                // cells at least `radius` wide, so that neighbours lie in the 3 x 3 cells around
+                let cells = [0, 1]
+                    .map(|c| (((hi[c] - lo[c]) / radius).floor() as usize).clamp(1, MAX_CELLS));
+                Grid {
+                    origin: lo,
+                    cell: [0, 1].map(|c| ((hi[c] - lo[c]) / cells[c] as f64).max(radius)),
+                    cells,
+                    wrap: false,
+                }
+            }
+        };
+        self.build_grid(arena, pos, radius, grid);
     }
 
-    fn build_pairs(&mut self, frame: &Frame, radius: f64) {
+    fn build_pairs(&mut self, arena: Arena, pos: &[[f64; 2]], radius: f64) {
         let r2 = radius * radius;
-        let period = period(frame.arena);
-        for (i, &p) in frame.pos.iter().enumerate() {
+        let period = period(arena);
+        for (i, &p) in pos.iter().enumerate() {
             self.start.push(self.items.len());
-            for (j, &q) in frame.pos.iter().enumerate() {
+            for (j, &q) in pos.iter().enumerate() {
                 if i == j {
                     continue;
                 }
@@ -104,26 +157,27 @@ impl Neighbours {
         self.start.push(self.items.len());
     }
 
-    fn build_grid(&mut self, frame: &Frame, radius: f64, cells: usize) {
-        let size = match frame.arena {
-            Arena::Torus { size } => size,
-            Arena::Walled { .. } => unreachable!("grid only on the torus"),
-        };
-        let n = frame.pos.len();
-        let h = size / 2.0;
-        let cell = |x: f64| {
-            (((x + h) / size * cells as f64).floor() as isize).rem_euclid(cells as isize) as usize
+    fn build_grid(&mut self, arena: Arena, pos: &[[f64; 2]], radius: f64, grid: Grid) {
+        let n = pos.len();
+        let [nx, ny] = grid.cells;
+        let index = |x: f64, c: usize| {
+            let k = ((x - grid.origin[c]) / grid.cell[c]).floor() as isize;
+            if grid.wrap {
+                k.rem_euclid(grid.cells[c] as isize) as usize
+            } else {
+                k.clamp(0, grid.cells[c] as isize - 1) as usize
+            }
         };
         // counting sort of the agents into cells
         self.cell_of.clear();
         self.cell_start.clear();
-        self.cell_start.resize(cells * cells + 1, 0);
-        for p in frame.pos {
-            let c = cell(p[1]) * cells + cell(p[0]);
+        self.cell_start.resize(nx * ny + 1, 0);
+        for p in pos {
+            let c = index(p[1], 1) * nx + index(p[0], 0);
             self.cell_of.push(c);
             self.cell_start[c + 1] += 1;
         }
-        for c in 0..cells * cells {
+        for c in 0..nx * ny {
             self.cell_start[c + 1] += self.cell_start[c];
         }
         self.cell_items.clear();
@@ -134,21 +188,31 @@ impl Neighbours {
             fill[c] += 1;
         }
         let r2 = radius * radius;
-        for (i, &p) in frame.pos.iter().enumerate() {
+        let period = period(arena);
+        // the neighbouring cell `k + dk` along one axis, if there is one
+        let step = |k: usize, dk: isize, cells: usize| {
+            let m = k as isize + dk;
+            if grid.wrap {
+                Some(m.rem_euclid(cells as isize) as usize)
+            } else {
+                (0..cells as isize).contains(&m).then_some(m as usize)
+            }
+        };
+        for (i, &p) in pos.iter().enumerate() {
             let first = self.items.len();
             self.start.push(first);
             let c = self.cell_of[i];
-            let (cx, cy) = ((c % cells) as isize, (c / cells) as isize);
+            let (cx, cy) = (c % nx, c / nx);
             for dy in -1..=1 {
-                let y = (cy + dy).rem_euclid(cells as isize) as usize;
+                let Some(y) = step(cy, dy, ny) else { continue };
                 for dx in -1..=1 {
-                    let x = (cx + dx).rem_euclid(cells as isize) as usize;
-                    let cc = y * cells + x;
+                    let Some(x) = step(cx, dx, nx) else { continue };
+                    let cc = y * nx + x;
                     for &j in &self.cell_items[self.cell_start[cc]..self.cell_start[cc + 1]] {
                         if j as usize == i {
                             continue;
                         }
-                        let d = delta(Some(size), p, frame.pos[j as usize]);
+                        let d = delta(period, p, pos[j as usize]);
                         let d2 = d[0] * d[0] + d[1] * d[1];
                         if d2 < r2 {
                             self.items.push(Nb {

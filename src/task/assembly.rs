@@ -725,7 +725,13 @@ impl Assembly {
     /// prediction no pair moves, keep their actions bit for bit. The prediction is exact for one substep
     /// (`v' = clip(v + (f - drag v) dt / m)`, `x' = x + v' dt`, a walled arena's walls stopping the body,
     /// other contacts aside); with more substeps it is that of one step of `dt`.
-    pub fn shield(&self, sim: &crate::sim::Sim, teams: &[usize], actions: &mut [[f64; 2]]) {
+    pub fn shield(
+        &self,
+        sim: &crate::sim::Sim,
+        teams: &[usize],
+        actions: &mut [[f64; 2]],
+        scratch: &mut ShieldScratch,
+    ) {
         /// Gauss-Seidel sweeps over the pairs.
         const SWEEPS: usize = 10;
         let range = self.spec.shield_range * self.r_avoid;
@@ -733,10 +739,19 @@ impl Assembly {
         let (pos, vel, agents, arena) =
             (sim.positions(), sim.velocities(), sim.agents(), sim.arena());
         let n = actions.len().min(agents.len());
+        let ShieldScratch {
+            step,
+            lo,
+            hi,
+            pairs,
+            moved,
+            near,
+        } = scratch;
         // per robot: its predicted displacement and the box of displacements it can reach
-        let mut step = vec![[0.0f64; 2]; n];
-        let mut lo = vec![[0.0f64; 2]; n];
-        let mut hi = vec![[0.0f64; 2]; n];
+        for v in [&mut *step, &mut *lo, &mut *hi] {
+            v.clear();
+            v.resize(n, [0.0; 2]);
+        }
         let shielded = |i: usize| agents[i].robot.drive == crate::robot::Drive::Holonomic;
         for i in (0..n).filter(|&i| shielded(i)) {
             let r = &agents[i].robot;
@@ -773,20 +788,36 @@ impl Assembly {
             let terminal = r.max_force / r.drag;
             (v - terminal * (v / terminal).ln_1p()) * r.mass / r.drag
         };
+        // the furthest a robot can move this step, and then brake
+        let span = |k: usize| {
+            let step = (0..2)
+                .map(|c| lo[k][c].abs().max(hi[k][c].abs()))
+                .fold(0.0, f64::hypot);
+            step + brake(k, step / dt)
+        };
+        let widest = (0..n)
+            .filter(|&i| shielded(i))
+            .map(span)
+            .fold(0.0, f64::max);
+        // candidates from a cell grid (a little wider than any pair's reach, so that rounding loses none),
+        // in the order of the pair loop: by `i`, then by `j`
+        near.build_at(
+            arena,
+            &pos[..n],
+            (range + 2.0 * widest) * (1.0 + 1e-9) + 1e-12,
+        );
         // the pairs that can end the step closer than the range or unable to stop before it, with their
         // required distance
-        let mut pairs = Vec::new();
+        pairs.clear();
         for i in (0..n).filter(|&i| shielded(i)) {
-            for j in (i + 1..n).filter(|&j| shielded(j) && teams[j] == teams[i]) {
+            for j in near
+                .of(i)
+                .iter()
+                .map(|nb| nb.j as usize)
+                .filter(|&j| j > i && shielded(j) && teams[j] == teams[i])
+            {
                 let d = arena.delta(pos[j], pos[i]);
                 let dist = d[0].hypot(d[1]);
-                // the furthest a robot can move this step, and then brake
-                let span = |k: usize| {
-                    let step = (0..2)
-                        .map(|c| lo[k][c].abs().max(hi[k][c].abs()))
-                        .fold(0.0, f64::hypot);
-                    step + brake(k, step / dt)
-                };
                 if dist < range + span(i) + span(j) {
                     let need = if dist >= range {
                         range
@@ -797,10 +828,11 @@ impl Assembly {
                 }
             }
         }
-        let mut moved = vec![false; n];
+        moved.clear();
+        moved.resize(n, false);
         for _ in 0..SWEEPS {
             let mut any = false;
-            for &(i, j, d, need) in &pairs {
+            for &(i, j, d, need) in pairs.iter() {
                 let rel = [
                     d[0] + step[i][0] - step[j][0],
                     d[1] + step[i][1] - step[j][1],
@@ -884,6 +916,17 @@ impl Assembly {
         let var = area.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n.max(1) as f64;
         out.extend_from_slice(&[cov, inside, close as f64, contacts.pairs.len() as f64, var]);
     }
+}
+
+/// Reusable buffers of [`Assembly::shield`].
+#[derive(Debug, Default, Clone)]
+pub struct ShieldScratch {
+    step: Vec<[f64; 2]>,
+    lo: Vec<[f64; 2]>,
+    hi: Vec<[f64; 2]>,
+    pairs: Vec<(usize, usize, [f64; 2], f64)>,
+    moved: Vec<bool>,
+    near: crate::baseline::neighbours::Neighbours,
 }
 
 /// Reusable buffers of the assembly observation.

@@ -157,6 +157,7 @@ pub struct StepInfo {
 #[derive(Debug, Default, Clone)]
 pub struct Scratch {
     asm: assembly::Scratch,
+    shield: assembly::ShieldScratch,
 }
 
 /// One environment: a world, its simulation and its task.
@@ -532,7 +533,12 @@ impl Env {
                 if a.spec.shield_cost != 0.0 {
                     self.shield_given.clone_from(&self.actions);
                 }
-                a.shield(&self.sim, &self.teams, &mut self.actions);
+                a.shield(
+                    &self.sim,
+                    &self.teams,
+                    &mut self.actions,
+                    &mut self.scratch.shield,
+                );
             }
         }
         let contacts = self.sim.step(&self.actions)?.clone();
