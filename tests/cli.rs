@@ -874,6 +874,14 @@ fn bad_values_in_worlds_training_configs_and_logs_name_the_file_and_the_key() {
             "episode_steps = 0",
             "task: episode_steps",
         ),
+        (&star, "dt = 0.1", "dt = 5.0", "physics: dt"),
+        (&star, "substeps = 1", "substeps = 100", "physics: substeps"),
+        (
+            &pursuit,
+            "substeps = 1",
+            "substeps = 1\nrestitution = 1.5",
+            "physics: restitution",
+        ),
     ]
     .into_iter()
     .enumerate()

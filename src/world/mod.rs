@@ -316,6 +316,17 @@ impl World {
                 ));
             }
         }
+        // upper bounds: a step longer than a second moves a robot at its speed cap across much of an arena
+        // between two looks, and restitution above 1 adds energy at every contact
+        for (field, v, max) in [("dt", ph.dt, 1.0), ("restitution", ph.restitution, 1.0)] {
+            if v > max {
+                return Err(bad(
+                    "physics",
+                    field,
+                    format!("must be at most {max}, got {v}"),
+                ));
+            }
+        }
         if ph.substeps == 0 || ph.substeps > 64 {
             return Err(bad(
                 "physics",
