@@ -710,10 +710,17 @@ fn the_shield_cost_charges_each_robot_for_how_far_the_shield_moved_its_action() 
             let v0 = env.sim().velocities().to_vec();
             let info = env.step(&[&[1.0, 1.0, -1.0, -1.0]]).unwrap();
             let v1 = env.sim().velocities().to_vec();
+            let mut applied = Vec::new();
+            env.applied_actions(0, &mut applied);
             let moved: Vec<f64> = (0..2)
                 .map(|i| {
                     let given = if i == 0 { [1.0, 1.0] } else { [-1.0, -1.0] };
-                    let applied = [10.0 * (v1[i][0] - v0[i][0]), 10.0 * (v1[i][1] - v0[i][1])];
+                    let applied_v = [10.0 * (v1[i][0] - v0[i][0]), 10.0 * (v1[i][1] - v0[i][1])];
+                    // the env reports the action the shield let through: the one the velocities show
+                    for c in 0..2 {
+                        assert!((applied[2 * i + c] as f64 - applied_v[c]).abs() < 1e-4);
+                    }
+                    let applied = applied_v;
                     (applied[0] - given[0]).hypot(applied[1] - given[1])
                 })
                 .collect();

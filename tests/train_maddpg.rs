@@ -20,6 +20,7 @@ fn cfg() -> LearnConfig {
         bc_weight: 0.0,
         n_step: 1,
         actor_delay: 0,
+        store_applied: false,
     }
 }
 
@@ -926,6 +927,7 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
         crowding_difference = 0.75
         reflex_gain = 0.5
         shield_range = 1.25
+        shield_cost = 0.5
         "#,
         robot = root.join("robots/omni_disc.urdf").display().to_string(),
         shape = root
@@ -938,7 +940,10 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
     let config = base
         .replace("world = \"tiny_walled.toml\"", "world = \"world.toml\"")
         .replace("episodes = 8", "episodes = 1")
-        .replace("[learn]", "[learn]\nn_step = 2\nactor_delay = 7");
+        .replace(
+            "[learn]",
+            "[learn]\nn_step = 2\nactor_delay = 7\nstore_applied = true",
+        );
     let path = dir.path().join("train.toml");
     std::fs::write(&path, config).unwrap();
     let mut tr = Trainer::new(&path).unwrap();
@@ -957,4 +962,55 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
     assert_eq!(card["dynamics"]["reflex_gain"], 0.5);
     assert_eq!(card["dynamics"]["reflex_range"], 1.1);
     assert_eq!(card["dynamics"]["shield_range"], 1.25);
+    assert_eq!(card["reward_cost"]["shield_cost"], 0.5);
+    assert_eq!(card["train_config"]["learn"]["store_applied"], true);
+}
+
+#[test]
+fn storing_the_applied_actions_changes_the_learning_only_where_a_shield_changed_the_actions() {
+    // 12 robots crowded in a small arena: under a shield at 2 r_avoid it corrects many actions; without
+    // one the applied actions are the chosen ones, and the two runs are the same bit for bit
+    let dir = common::tempdir();
+    let root = common::root();
+    let run = |shield: f64, store: bool| {
+        let world = format!(
+            r#"
+            [arena]
+            kind = "walled"
+            half_width = 0.6
+            [[population]]
+            name = "robots"
+            team = "robot"
+            robot = {robot:?}
+            count = 12
+            [task]
+            kind = "assembly"
+            shape = {shape:?}
+            r_avoid = 0.2
+            episode_steps = 40
+            shield_range = {shield}
+            "#,
+            robot = root.join("robots/omni_disc.urdf").display().to_string(),
+            shape = root
+                .join("tests/data/shapes/square.toml")
+                .display()
+                .to_string(),
+        );
+        let name = format!("world_{shield}_{store}.toml");
+        std::fs::write(dir.path().join(&name), world).unwrap();
+        let base = std::fs::read_to_string(root.join("tests/data/train/tiny.toml")).unwrap();
+        let config = base
+            .replace("world = \"tiny_walled.toml\"", &format!("world = {name:?}"))
+            .replace("[learn]", &format!("[learn]\nstore_applied = {store}"));
+        let path = dir.path().join(format!("train_{shield}_{store}.toml"));
+        std::fs::write(&path, config).unwrap();
+        let mut tr = Trainer::new(&path).unwrap();
+        for _ in 0..3 {
+            tr.episode().unwrap();
+        }
+        assert!(tr.counters.updates > 0);
+        weights(&tr)
+    };
+    assert_eq!(run(0.0, true), run(0.0, false));
+    assert_ne!(run(2.0, true), run(2.0, false));
 }

@@ -395,6 +395,14 @@ impl Env {
     pub fn members(&self, t: usize) -> &[usize] {
         &self.members[t]
     }
+    /// Team `t`'s actions as the last [`Self::step`] applied them, two per member in member order (as
+    /// `step` takes them), appended to `out`: the actions given, changed where an assembly task's reflex
+    /// or shield changed them (before a reset: zeros).
+    pub fn applied_actions(&self, t: usize, out: &mut Vec<f32>) {
+        for &i in &self.members[t] {
+            out.extend(self.actions[i].iter().map(|&a| a as f32));
+        }
+    }
     /// Team of every agent.
     pub fn agent_teams(&self) -> &[usize] {
         &self.teams

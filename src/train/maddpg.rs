@@ -53,6 +53,12 @@ pub struct LearnConfig {
     /// default): the actor learns from the first update.
     #[serde(default)]
     pub actor_delay: u64,
+    /// Store the actions the robots executed, after an assembly task's reflex or shield changed them,
+    /// instead of the actions the team chose: the critic then learns the value of what was done, and a
+    /// `bc_weight` pulls the actor toward the corrected actions (a shield whose corrections are used in
+    /// the update, as Alshiekh et al. 2018's post-posed shield). false (the default): the chosen actions.
+    #[serde(default)]
+    pub store_applied: bool,
 }
 
 fn default_n_step() -> usize {

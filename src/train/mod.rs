@@ -551,6 +551,14 @@ impl Trainer {
                 })
                 .collect();
             let infos = self.batch.step(&per_env)?;
+            if self.cfg.learn.store_applied {
+                for (t, a) in acts.iter_mut().enumerate() {
+                    a.clear();
+                    for env in &self.batch.envs {
+                        env.applied_actions(t, a);
+                    }
+                }
+            }
             for t in 0..teams {
                 let next = self.observe_team(t);
                 let rew: Vec<f32> = infos
