@@ -397,7 +397,7 @@ impl Env {
     }
     /// Team `t`'s actions as the last [`Self::step`] applied them, two per member in member order (as
     /// `step` takes them), appended to `out`: the actions given, changed where an assembly task's reflex
-    /// or shield changed them (before a reset: zeros).
+    /// or shield changed them (zeros before the first step).
     pub fn applied_actions(&self, t: usize, out: &mut Vec<f32>) {
         for &i in &self.members[t] {
             out.extend(self.actions[i].iter().map(|&a| a as f32));
