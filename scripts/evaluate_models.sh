@@ -33,13 +33,14 @@ for n in "${names[@]}"; do
           ev assembly "worlds/$w.toml" "${w}_${c}_shield" $c --steps 300 --set task.shield_range=1.01
         done
       done ;;
-    pursuit_open|pursuit_open_body|pursuit_open_turn01|pursuit_open_turn0|pursuit_open_turn005|pursuit_open_turn0025|pursuit_walled)
+    pursuit_open|pursuit_open_body|pursuit_open_turn01|pursuit_open_turn0|pursuit_open_turn005|pursuit_open_turn0025|pursuit_open_turn0025_s6|pursuit_walled)
       w=worlds/$n.toml
       # the turning-cost-0, 0.005 and 0.0025 models' worlds are the Voronoi study's (a rollout does not
       # depend on the reward)
       [ "$n" = pursuit_open_turn0 ] && w=models/pursuit_open/voronoi_study/world_t00.toml
       [ "$n" = pursuit_open_turn005 ] && w=models/pursuit_open/voronoi_study/world_t005.toml
       [ "$n" = pursuit_open_turn0025 ] && w=models/pursuit_open/voronoi_study/world_t0025.toml
+      [ "$n" = pursuit_open_turn0025_s6 ] && w=models/pursuit_open/voronoi_study/world_t0025.toml
       ev "$n" "$w" policy policy
       ev "$n" "$w" prey_random "prey=random,predator=policy"
       ev "$n" "$w" prey_zero "prey=zero,predator=policy"

@@ -20,7 +20,7 @@ fn model_dirs(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
 
 /// The world each top-level model directory is evaluated in (its README's); the directories nested in it
 /// (earlier snapshots, ablation runs) use the same one.
-const WORLDS: [(&str, &str); 9] = [
+const WORLDS: [(&str, &str); 10] = [
     ("assembly", "star_assembly.toml"),
     ("assembly_from_rule", "star_assembly.toml"),
     ("pursuit_open", "pursuit_open.toml"),
@@ -29,6 +29,7 @@ const WORLDS: [(&str, &str); 9] = [
     ("pursuit_open_turn0", "pursuit_open.toml"),
     ("pursuit_open_turn005", "pursuit_open.toml"),
     ("pursuit_open_turn0025", "pursuit_open.toml"),
+    ("pursuit_open_turn0025_s6", "pursuit_open.toml"),
     ("pursuit_walled", "pursuit_walled.toml"),
 ];
 
@@ -115,4 +116,33 @@ fn the_shipped_assembly_model_fills_the_star_spaced_under_its_shield_and_crowds_
     assert!(cov > 0.78 && close == 0.0, "{cov} {close}");
     let (cov, close) = eval(&[], "free");
     assert!(cov > 0.8 && close > 10.0, "{cov} {close}");
+}
+
+#[test]
+fn the_herding_prey_of_turn0025_s6_keep_to_the_predators_voronoi_boundary_through_the_impulse() {
+    // condition (f) of issue 5 on three of the explain defaults' seeds: predators still, every prey kicked
+    // at step 120; the prey's mean distance to the predators' Voronoi boundary stays below 0.07 m
+    let dir = common::tempdir();
+    let out = dir.path().join("f");
+    let o = common::swarmlens(&[
+        "explain",
+        "voronoi",
+        "--condition",
+        "impulse",
+        "--seeds",
+        "3",
+        "--model",
+        "models/pursuit_open_turn0025_s6",
+        "--world",
+        "worlds/pursuit_open.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let steady = s["steady_80_120"]["mean"].as_f64().unwrap();
+    let peak = s["peak_after_impulse"].as_f64().unwrap();
+    assert!(steady < 0.06, "{steady}");
+    assert!(peak < 0.07, "{peak}");
+    assert_eq!(s["steps_back_below_0.07"], 0);
 }
