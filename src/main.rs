@@ -13,6 +13,10 @@ fn main() {
             std::process::exit(2);
         }
     };
+    if cli.trains() && std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // candle reads this for every matrix product; set before any thread starts (Cli::trains)
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
     if let Err(e) = swarmlens::cli::run(cli) {
         eprintln!("error: {e}");
         std::process::exit(2);

@@ -23,6 +23,20 @@ pub struct Cli {
     pub command: Command,
 }
 
+impl Cli {
+    /// Whether the command trains networks (`train`, `bench --what train`). Their matrix products are
+    /// small (batches of 256-512 rows, layers 64-180 wide): split over threads they run slower, 291 against
+    /// 578 updates/s for the pursuit networks on this project's 2-core machine. So `main` runs them on one
+    /// thread unless `RAYON_NUM_THREADS` says otherwise; the results are the same bit for bit.
+    pub fn trains(&self) -> bool {
+        match &self.command {
+            Command::Train { .. } => true,
+            Command::Bench(a) => a.what == "train",
+            _ => false,
+        }
+    }
+}
+
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
