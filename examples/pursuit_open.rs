@@ -2,6 +2,9 @@
 //! metrics over time, a GIF and a summary, in `runs/pursuit_open/`.
 //!
 //! `cargo run --release --example pursuit_open`
+//!
+//! `cargo run --release --example pursuit_open -- --model models/pursuit_open_turn0025_s6`: the prey trained
+//! with a smaller turning cost that herd and keep to the predators' Voronoi boundary (every Fig. 5 target).
 fn main() {
     swarmlens::explain::report::run_example(
         "pursuit_open",
