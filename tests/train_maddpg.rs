@@ -900,25 +900,43 @@ fn updates_before_last_episode(config: &std::path::Path) -> u64 {
     tr.counters.updates
 }
 
+/// An assembly world of `count` omni discs in a walled arena of `half_width`, the 1 m test square, r_avoid
+/// 0.2 and the `[task]` lines `task`.
+fn assembly_world(half_width: f64, count: usize, task: &str) -> String {
+    let root = common::root();
+    format!(
+        r#"
+        [arena]
+        kind = "walled"
+        half_width = {half_width}
+        [[population]]
+        name = "robots"
+        team = "robot"
+        robot = {robot:?}
+        count = {count}
+        [task]
+        kind = "assembly"
+        shape = {shape:?}
+        r_avoid = 0.2
+        {task}
+        "#,
+        robot = root.join("robots/omni_disc.urdf").display().to_string(),
+        shape = root
+            .join("tests/data/shapes/square.toml")
+            .display()
+            .to_string(),
+    )
+}
+
 #[test]
 fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_world() {
     // an assembly world with every optional reward term, trained for one short episode
     let dir = common::tempdir();
     let root = common::root();
-    let world = format!(
+    let world = assembly_world(
+        1.0,
+        4,
         r#"
-        [arena]
-        kind = "walled"
-        half_width = 1.0
-        [[population]]
-        name = "robots"
-        team = "robot"
-        robot = {robot:?}
-        count = 4
-        [task]
-        kind = "assembly"
-        shape = {shape:?}
-        r_avoid = 0.2
         episode_steps = 5
         shaping = 1.0
         spacing_cost = 3.0
@@ -927,13 +945,7 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
         crowding_difference = 0.75
         reflex_gain = 0.5
         shield_range = 1.25
-        shield_cost = 0.5
-        "#,
-        robot = root.join("robots/omni_disc.urdf").display().to_string(),
-        shape = root
-            .join("tests/data/shapes/square.toml")
-            .display()
-            .to_string(),
+        shield_cost = 0.5"#,
     );
     std::fs::write(dir.path().join("world.toml"), world).unwrap();
     let base = std::fs::read_to_string(root.join("tests/data/train/tiny.toml")).unwrap();
@@ -973,28 +985,10 @@ fn storing_the_applied_actions_changes_the_learning_only_where_a_shield_changed_
     let dir = common::tempdir();
     let root = common::root();
     let run = |shield: f64, store: bool| {
-        let world = format!(
-            r#"
-            [arena]
-            kind = "walled"
-            half_width = 0.6
-            [[population]]
-            name = "robots"
-            team = "robot"
-            robot = {robot:?}
-            count = 12
-            [task]
-            kind = "assembly"
-            shape = {shape:?}
-            r_avoid = 0.2
-            episode_steps = 40
-            shield_range = {shield}
-            "#,
-            robot = root.join("robots/omni_disc.urdf").display().to_string(),
-            shape = root
-                .join("tests/data/shapes/square.toml")
-                .display()
-                .to_string(),
+        let world = assembly_world(
+            0.6,
+            12,
+            &format!("episode_steps = 40\nshield_range = {shield}"),
         );
         let name = format!("world_{shield}_{store}.toml");
         std::fs::write(dir.path().join(&name), world).unwrap();
