@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Screen every snapshot of a pursuit training run for the paper's Voronoi findings (issue 5, Fig. 5d and 5f).
 
-Usage: scripts/screen_voronoi.py RUN_DIR WORLD [--seed 2000] [--seeds 10] [--first 0] [--state nearest] [--out CSV]
+Usage: scripts/screen_voronoi.py RUN_DIR WORLD [--seed 2000] [--seeds 10] [--first 0] [--state fixed] [--out CSV]
 (the binary: $SWARMLENS_BIN, default target/release/swarmlens)
 
 For each RUN_DIR/snapshots/epNNNNN/ (from episode --first on) and the final RUN_DIR/model/, it runs
@@ -12,7 +12,7 @@ For each RUN_DIR/snapshots/epNNNNN/ (from episode --first on) and the final RUN_
   (targets: steady <= 0.07 m, back below 0.07 m within 50 steps);
 - `swarmlens explain sgm --seed SEED --seeds SEEDS`: the mean spatial gradient magnitude of the a_R map at
   step 80 within 0.03 m of the boundary, elsewhere, and their ratio (target: >= 5), each the mean over the
-  seeds, with the probe state --state (nearest, the explain default; mean; fixed),
+  seeds, with the probe state --state (fixed, the explain default; nearest; mean),
 
 and prints one CSV row per model (also written to --out when given). Nothing is chosen or installed: this
 is a screen for studies such as models/pursuit_open/voronoi_study/.
@@ -46,7 +46,7 @@ def main():
     ap.add_argument("--seed", type=int, default=2000)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--first", type=int, default=0, help="first snapshot episode to screen")
-    ap.add_argument("--state", default="nearest", choices=["nearest", "mean", "fixed"],
+    ap.add_argument("--state", default="fixed", choices=["nearest", "mean", "fixed"],
                     help="the SGM probes' own state (explain sgm --state)")
     ap.add_argument("--out", help="CSV file to write")
     a = ap.parse_args()

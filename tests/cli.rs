@@ -438,9 +438,9 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             state,
         ]
     };
-    // first with the defaults (the flags left off)
+    // first with the defaults (the flags left off): the probes' state is fixed, the same in every cell
     let s = run(
-        &sgm_args("map", "nearest")[..11],
+        &sgm_args("map", "fixed")[..11],
         &[
             "arm.png",
             "arm.csv",
@@ -455,6 +455,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         s["sgm_near_boundary"].as_f64().unwrap() > 0.0
             && s["sgm_elsewhere"].as_f64().unwrap() > 0.0
     );
+    assert_eq!(s["state"], "fixed");
     // the statistics over seeds: one row per seed, the first the figure's own, the mean their mean
     let over = &s["over_seeds"];
     assert_eq!(over["seeds"].as_u64(), Some(3));
@@ -492,20 +493,27 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
         .collect();
     assert!(filled.len() > 10);
     assert_eq!(filled, listed);
-    // with the probe's state held the copied robots' seams drop out: less SGM than the map's, on the
-    // same maps, and the summary says which gradient it took
+    // probes that copy their nearest prey's state: with that state held the copied robots' seams drop
+    // out, less SGM than the map's, on the same maps, and the summary says which gradient it took
+    let near = run(&sgm_args("map", "nearest"), &["sgm.csv"]);
     let held = run(&sgm_args("state-held", "nearest"), &["sgm.csv"]);
-    assert_eq!(held["gradient"], "state-held");
-    assert_eq!(s["gradient"], "map");
-    assert_eq!(held["min"], s["min"]);
-    assert!(
-        held["sgm_elsewhere"].as_f64().unwrap() < s["sgm_elsewhere"].as_f64().unwrap(),
-        "{held} {s}"
+    assert_eq!(
+        (&near["state"], &held["state"]),
+        (&"nearest".into(), &"nearest".into())
     );
-    // a state that is the same everywhere has no seams: both gradients agree
+    assert_eq!(held["gradient"], "state-held");
+    assert_eq!(near["gradient"], "map");
+    assert_eq!(held["min"], near["min"]);
+    assert!(
+        held["sgm_elsewhere"].as_f64().unwrap() < near["sgm_elsewhere"].as_f64().unwrap(),
+        "{held} {near}"
+    );
+    // a state that is the same everywhere has no seams: both gradients agree, and the default is it
     let fixed = run(&sgm_args("map", "fixed"), &["sgm.csv"]);
     let fixed_held = run(&sgm_args("state-held", "fixed"), &["sgm.csv"]);
     assert_eq!(fixed["over_seeds"], fixed_held["over_seeds"]);
+    assert_eq!(fixed["over_seeds"], s["over_seeds"]);
+    assert_ne!(fixed["over_seeds"], near["over_seeds"]);
     let s = run(
         &[
             "voronoi",

@@ -349,7 +349,7 @@ fn bench_arm(what: &str, sets: &[String]) -> Result<()> {
         extent: None,
         team: t,
         output,
-        state: ProbeState::Nearest,
+        state: ProbeState::default(),
         seed: 1,
     };
     arm(&env, &snap, &policy, &spec)?;

@@ -100,8 +100,9 @@ pub struct ExplainArgs {
     /// Grid cells per side.
     #[arg(long, default_value_t = 200)]
     pub grid: usize,
-    /// The probe's own state: nearest, mean or fixed.
-    #[arg(long, default_value = "nearest")]
+    /// The probe's own state: fixed (heading 0, at rest, in every cell: the map is the response to
+    /// position alone), nearest (copied from the nearest robot of the team) or mean (the team's mean).
+    #[arg(long, default_value = "fixed")]
     pub state: String,
     /// sgm: half-width in m of the band around the predators' Voronoi boundary whose mean SGM is compared
     /// with the mean elsewhere (0.03: the issue's).

@@ -21,6 +21,13 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// Where the probe's own heading and velocity come from.
+///
+/// The default is [`ProbeState::Fixed`] at heading 0 and rest (`fixed` on the command line): one virtual
+/// agent whose state is the same in every cell, so that a map is the policy's response to the probe's
+/// position alone, as the paper's ARM is (a single virtual agent queried "at different spatial
+/// locations"), and maps of different steps and snapshots compare. [`ProbeState::Nearest`] makes the
+/// probe's state a function of position too: it jumps wherever the nearest robot of the team changes, and
+/// those seams add gradients of their own to a map and its SGM.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ProbeState {
@@ -37,16 +44,22 @@ pub enum ProbeState {
     Mean,
 }
 
+impl Default for ProbeState {
+    fn default() -> Self {
+        ProbeState::Fixed {
+            heading: 0.0,
+            velocity: [0.0, 0.0],
+        }
+    }
+}
+
 impl std::str::FromStr for ProbeState {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         match s {
             "nearest" => Ok(ProbeState::Nearest),
             "mean" => Ok(ProbeState::Mean),
-            "fixed" => Ok(ProbeState::Fixed {
-                heading: 0.0,
-                velocity: [0.0, 0.0],
-            }),
+            "fixed" => Ok(ProbeState::default()),
             o => Err(Error::input(
                 "--state",
                 "command line",

@@ -187,7 +187,7 @@ pub fn run_report(
                 extent: None,
                 team,
                 output: out_kind,
-                state: ProbeState::Nearest,
+                state: ProbeState::default(),
                 seed,
             };
             let map = arm(&env, &snap, &policy, &spec)?;
