@@ -27,9 +27,12 @@ for n in "${names[@]}"; do
         ev assembly "worlds/$w.toml" "${w}_meanshift" meanshift --steps 300
         ev assembly "worlds/$w.toml" "${w}_meanshift_spaced" meanshift --steps 300 \
           --controller-config models/assembly/meanshift_spaced.toml
+        # the centralised CAPT planner (Turpin et al. 2014; docs/baselines.md): what a swarm that knows the
+        # whole shape reaches
+        ev assembly "worlds/$w.toml" "${w}_capt" capt --steps 300
         # every controller again with the robots under the safety shield the shipped model is deployed
         # with (models/assembly/shield/README.md)
-        for c in policy random zero meanshift; do
+        for c in policy random zero meanshift capt; do
           ev assembly "worlds/$w.toml" "${w}_${c}_shield" $c --steps 300 --set task.shield_range=1.01
         done
       done ;;

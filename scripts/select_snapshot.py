@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Choose the model snapshot of a training run on validation seeds, and copy it out as the model.
 
-Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--set KEY=VALUE]... [--install] [--reuse]
+Usage: scripts/select_snapshot.py NAME RUN_DIR [--episodes 5] [--seed 2000] [--set KEY=VALUE]... [--probe-state nearest]
+       [--install] [--reuse]
 (the binary: $SWARMLENS_BIN, default target/release/swarmlens)
 
 NAME is assembly, pursuit_open, pursuit_open_body or pursuit_walled; RUN_DIR is the `--out` of `swarmlens train` with
@@ -25,6 +26,11 @@ issue's behaviour targets for the model:
 `--set KEY=VALUE` (repeatable) overrides a setting of every world the snapshots are run in, as `swarmlens
 eval --set` does (e.g. `task.shield_range=1.01` for a policy trained under the safety shield).
 
+`--probe-state` is the ghost probes' own state in the critic and confined analyses (`swarmlens explain
+--state`). It defaults to `nearest`, the state every committed selection.csv was made with,
+although `explain` itself now defaults to `fixed`; pass `--probe-state fixed` to score
+snapshots by the figures the docs now show.
+
 The snapshot meeting most targets (on the validation means) wins; ties go to the tie-break. The table of
 every snapshot is written to RUN_DIR/selection.csv and the choice to RUN_DIR/selection.json; with
 --install the chosen directory is copied over models/NAME (keeping its train.toml, README.md, eval/ and
@@ -43,6 +49,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("SWARMLENS_BIN", os.path.join(ROOT, "target", "release", "swarmlens"))
 # `--set KEY=VALUE` arguments for every eval and explain run (main fills it)
 SET_ARGS = []
+# `--state S` for the explain runs (main fills it)
+STATE_ARGS = []
 
 
 def evaluate(model, world, episodes, seed, extra, tmp):
@@ -75,7 +83,7 @@ def score(name, model, episodes, seed, tmp):
         out = os.path.join(tmp, "critic")
         subprocess.run([BIN, "explain", "critic", "--model", model,
                         "--world", os.path.join(ROOT, "worlds/star_assembly.toml"), "--seed", str(seed),
-                        "--seeds", str(min(episodes, 10)), "--out", out] + SET_ARGS, check=True,
+                        "--seeds", str(min(episodes, 10)), "--out", out] + SET_ARGS + STATE_ARGS, check=True,
                        stdout=subprocess.DEVNULL)
         with open(os.path.join(out, "summary.json")) as f:
             c = json.load(f)
@@ -112,7 +120,8 @@ def score(name, model, episodes, seed, tmp):
         for s in range(seed, seed + episodes):
             out = os.path.join(tmp, "confined")
             subprocess.run([BIN, "explain", "confined", "--model", model, "--world", os.path.join(ROOT, world),
-                            "--seed", str(s), "--out", out] + SET_ARGS, check=True, stdout=subprocess.DEVNULL)
+                            "--seed", str(s), "--out", out] + SET_ARGS + STATE_ARGS, check=True,
+                           stdout=subprocess.DEVNULL)
             with open(os.path.join(out, "summary.json")) as f:
                 fractions.append(json.load(f)["fraction_critic_above_wall_value"])
         row["confined_critic_above_wall"] = sum(fractions) / len(fractions)
@@ -132,12 +141,15 @@ def main():
     ap.add_argument("--seed", type=int, default=2000)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a setting of every world the snapshots run in (swarmlens eval --set)")
+    ap.add_argument("--probe-state", choices=["fixed", "nearest", "mean"], default="nearest",
+                    help="the probes' own state in the explain runs (swarmlens explain --state)")
     ap.add_argument("--install", action="store_true")
     ap.add_argument("--reuse", action="store_true",
                     help="take the figures from an earlier run's RUN_DIR/selection.csv instead of evaluating")
     a = ap.parse_args()
     for kv in a.set:
         SET_ARGS.extend(["--set", kv])
+    STATE_ARGS.extend(["--state", a.probe_state])
     snaps = os.path.join(a.run, "snapshots")
     dirs = sorted(os.path.join(snaps, d) for d in os.listdir(snaps)) if os.path.isdir(snaps) else []
     final = os.path.join(a.run, "model")

@@ -135,7 +135,7 @@ impl ControllerSpec {
 }
 
 /// A controller by name for team `team` with `seed`: the task-independent ones (`zero`, `random`) and the
-/// rule-based baselines (`vicsek`, `reynolds`, `couzin`; `meanshift` for assembly; see [`crate::baseline`]),
+/// rule-based baselines (`vicsek`, `reynolds`, `couzin`; `meanshift` and `capt` for assembly; see [`crate::baseline`]),
 /// whose parameters come from
 /// `baselines` (a `--controller-config` file, [`crate::baseline::BaselineConfig::load`]; defaults when `None`).
 pub fn builtin(
@@ -154,7 +154,7 @@ pub fn builtin(
                     "command line",
                     "controller",
                     format!(
-                    "unknown controller {other:?} (known: zero, random, vicsek, reynolds, couzin, meanshift)"
+                    "unknown controller {other:?} (known: zero, random, vicsek, reynolds, couzin, meanshift, capt)"
                 ),
                 )
             })

@@ -451,9 +451,10 @@ fn rules_see_minimum_images_on_the_torus() {
 fn neighbour_lists_from_the_cell_grid_are_every_pair_within_the_radius() {
     use rand::{Rng, SeedableRng};
     use swarmlens::baseline::neighbours::Neighbours;
-    // more than 64 agents take the grid: wrapping on the torus, over the bounding box in a walled arena
-    // (clustered, with a far outlier, so that most cells are empty); fewer take the pair loop. Either way
-    // the lists are exactly the brute-force pairs closer than the radius, by increasing index.
+    // more than 64 agents take the grid: wrapping on the torus (agents over the whole torus, and four at
+    // its corners, each a seam's width from the others only across a seam), over the bounding box in a
+    // walled arena (clustered, with a far outlier, so that most cells are empty); fewer take the pair loop.
+    // Either way the lists are exactly the brute-force pairs closer than the radius, by increasing index.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     for (arena, n, radius) in [
         (Arena::Torus { size: 2.0 }, 400, 0.3),
@@ -466,12 +467,33 @@ fn neighbour_lists_from_the_cell_grid_are_every_pair_within_the_radius() {
             Arena::Torus { size } => size / 2.0,
             Arena::Walled { half_width } => half_width,
         };
+        let spread = if arena.is_torus() { 1.0 } else { 0.4 };
         let mut pos: Vec<[f64; 2]> = (0..n)
-            .map(|_| [rng.random_range(-h..h) * 0.4, rng.random_range(-h..h) * 0.4])
+            .map(|_| {
+                [
+                    rng.random_range(-h..h) * spread,
+                    rng.random_range(-h..h) * spread,
+                ]
+            })
             .collect();
         pos[7] = [h * 0.99, -h * 0.99];
+        if arena.is_torus() {
+            pos[8] = [-h * 0.99, -h * 0.99];
+            pos[9] = [h * 0.99, h * 0.99];
+            pos[10] = [-h * 0.99, h * 0.99];
+        }
         let mut nb = Neighbours::default();
         nb.build_at(arena, &pos, radius);
+        // pairs found only by wrapping: closer than the radius on the torus, farther apart in the plane
+        let wrapped = (0..n)
+            .flat_map(|i| nb.of(i).iter().map(move |x| (i, x.j as usize)))
+            .filter(|&(i, j)| (pos[i][0] - pos[j][0]).hypot(pos[i][1] - pos[j][1]) >= radius)
+            .count();
+        if arena.is_torus() {
+            assert!(wrapped >= 12, "{arena:?}: {wrapped} pairs across a seam");
+        } else {
+            assert_eq!(wrapped, 0, "{arena:?}");
+        }
         let mut total = 0;
         for i in 0..n {
             let want: Vec<(u32, f64)> = (0..n)

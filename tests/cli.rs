@@ -570,6 +570,10 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
     assert_eq!(s["set"][0], "task.shield_range=1.01");
     assert_eq!(s["world"], "worlds/star_assembly.toml");
     assert_eq!(s["model"], "models/assembly");
+    assert_eq!(
+        s["state"], "fixed",
+        "the probe state the figures were made with"
+    );
     let s = run(
         &[
             "fig5f",

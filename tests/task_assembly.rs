@@ -816,3 +816,24 @@ fn under_the_shield_a_random_swarm_keeps_its_spacing() {
     // it ends a little inside the range, never deep
     assert!(worst < 0.15, "{worst}");
 }
+
+#[test]
+fn a_reset_clears_the_applied_actions_of_the_last_episode() {
+    let world = common::world(&two_robots(
+        [0.05, 0.05],
+        [0.35, 0.35],
+        "shield_range = 1.0",
+    ));
+    let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
+    let mut applied = Vec::new();
+    env.applied_actions(0, &mut applied);
+    assert_eq!(applied, vec![0.0; 4], "zeros before the first step");
+    env.step(&[&[1.0, 0.5, -1.0, -0.5]]).unwrap();
+    applied.clear();
+    env.applied_actions(0, &mut applied);
+    assert!(applied.iter().any(|&a| a != 0.0), "{applied:?}");
+    env.reset(1).unwrap();
+    applied.clear();
+    env.applied_actions(0, &mut applied);
+    assert_eq!(applied, vec![0.0; 4], "zeros again after a reset");
+}

@@ -7,6 +7,10 @@
 //! - I. D. Couzin, J. Krause, R. James, G. D. Ruxton, N. R. Franks, "Collective memory and spatial sorting in
 //!   animal groups", J. theor. Biol. 218, 1-11 (2002): [`couzin`].
 //!
+//! Shape assembly has two references of its own: the mean-shift rule of Sun et al. (2023), each robot
+//! acting on what it senses ([`meanshift`]), and the centralised CAPT planner of Turpin et al. (2014),
+//! which knows the whole shape and every robot ([`capt`]).
+//!
 //! Each model is a [`Rule`]: from a [`Frame`] (positions and unit headings of one team, an arena for minimum
 //! images) it computes a desired direction for every agent at once. The same rule drives two settings:
 //! - the **Rapier world** ([`BaselineController`], a [`Controller`] usable wherever a policy acts): the desired
@@ -41,6 +45,7 @@
 //! torus there are no walls and the term is zero.
 
 pub mod bench;
+pub mod capt;
 pub mod couzin;
 pub mod kinematic;
 pub mod meanshift;
@@ -253,6 +258,8 @@ pub struct BaselineConfig {
     pub couzin: couzin::CouzinParams,
     /// The mean-shift assembly controller's parameters (assembly worlds; [`meanshift`]).
     pub meanshift: meanshift::MeanShiftParams,
+    /// The CAPT planner's parameters (assembly worlds; [`capt`]).
+    pub capt: capt::CaptParams,
 }
 
 impl BaselineConfig {
@@ -276,7 +283,8 @@ impl BaselineConfig {
         self.vicsek.validate(file)?;
         self.reynolds.validate(file)?;
         self.couzin.validate(file)?;
-        self.meanshift.validate(file)
+        self.meanshift.validate(file)?;
+        self.capt.validate(file)
     }
 
     /// The flee term of baseline `b`.
@@ -346,7 +354,7 @@ impl BaselineConfig {
     }
 }
 
-/// A controller by baseline name (`vicsek`, `reynolds`, `couzin`, and `meanshift` for assembly worlds) with
+/// A controller by baseline name (`vicsek`, `reynolds`, `couzin`; `meanshift` and `capt` for assembly worlds) with
 /// parameters from `cfg` (defaults when `None`); `None` when the name is not a baseline's.
 pub fn controller_by_name(
     name: &str,
@@ -357,6 +365,10 @@ pub fn controller_by_name(
     if name == "meanshift" {
         let p = cfg.map(|c| c.meanshift).unwrap_or_default();
         return Some(Box::new(meanshift::MeanShift::new(p)));
+    }
+    if name == "capt" {
+        let p = cfg.map(|c| c.capt).unwrap_or_default();
+        return Some(Box::new(capt::Capt::new(p)));
     }
     let b = Baseline::from_name(name)?;
     let c = match cfg {

@@ -74,6 +74,8 @@ pub struct Neighbours {
     cell_start: Vec<usize>,
     cell_items: Vec<u32>,
     cell_of: Vec<usize>,
+    /// Where the next agent of each cell goes while `cell_items` is filled (kept to reuse its allocation).
+    cell_fill: Vec<usize>,
 }
 
 impl Neighbours {
@@ -182,10 +184,10 @@ impl Neighbours {
         }
         self.cell_items.clear();
         self.cell_items.resize(n, 0);
-        let mut fill = self.cell_start.clone();
+        self.cell_fill.clone_from(&self.cell_start);
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.cell_items[fill[c]] = i as u32;
-            fill[c] += 1;
+            self.cell_items[self.cell_fill[c]] = i as u32;
+            self.cell_fill[c] += 1;
         }
         let r2 = radius * radius;
         let period = period(arena);

@@ -677,7 +677,7 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
         std::mem::take(&mut p.trails),
     )?;
     let values = &p.map.values;
-    let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "seconds": p.seconds, "min": values.iter().copied().fold(f64::INFINITY, f64::min), "max": values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
+    let mut out = serde_json::json!({"what": "arm", "channel": a.channel, "step": step, "grid": a.grid, "state": a.state, "seconds": p.seconds, "min": values.iter().copied().fold(f64::INFINITY, f64::min), "max": values.iter().copied().fold(f64::NEG_INFINITY, f64::max)});
     if a.what == What::Sgm {
         let g = sgm_of(a, &p);
         write_atomic(a.out.join("sgm.csv"), g.to_csv().as_bytes())?;
@@ -700,7 +700,6 @@ fn arm_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
             .to_possible_value()
             .map(|v| v.get_name().to_string())
             .into();
-        out["state"] = a.state.clone().into();
         out["what"] = "sgm".into();
         // the same figures on every seed of --seed .. --seed + --seeds - 1 (the map above is the first)
         let mut rows = vec![(near, far)];
@@ -1016,7 +1015,7 @@ fn critic_figure(a: &ExplainArgs) -> Result<serde_json::Value> {
     write_atomic(a.out.join("critic_in_out.csv"), csv.as_bytes())?;
     line_plot(a.out.join("critic_in_out.png"), &plot)?;
     Ok(
-        serde_json::json!({"what": "critic", "seeds": a.seeds, "noise": a.noise, "maps": maps, "in_shape_mean_above_out_shape_at_every_step": always_above, "top10_cells_boundary_distance_first_m": first, "top10_cells_boundary_distance_last_m": last}),
+        serde_json::json!({"what": "critic", "seeds": a.seeds, "noise": a.noise, "state": a.state, "maps": maps, "in_shape_mean_above_out_shape_at_every_step": always_above, "top10_cells_boundary_distance_first_m": first, "top10_cells_boundary_distance_last_m": last}),
     )
 }
 
@@ -1149,7 +1148,7 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
         .map(|(k, v)| (k.to_string(), v.into()))
         .collect();
     Ok(
-        serde_json::json!({"what": "confined", "steps": a.steps, "prey_steps": total, "fraction_critic_above_wall_value": above as f64 / total.max(1) as f64, "critic_map": summary_map, "final_metrics": fm, "overrides": args.overrides}),
+        serde_json::json!({"what": "confined", "steps": a.steps, "state": a.state, "prey_steps": total, "fraction_critic_above_wall_value": above as f64 / total.max(1) as f64, "critic_map": summary_map, "final_metrics": fm, "overrides": args.overrides}),
     )
 }
 

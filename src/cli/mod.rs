@@ -25,8 +25,9 @@ pub struct Cli {
 
 impl Cli {
     /// Whether the command trains networks (`train`, `bench --what train`). Their matrix products are
-    /// small (batches of 256-512 rows, layers 64-180 wide): split over threads they run slower, 291 against
-    /// 578 updates/s for the pursuit networks on this project's 2-core machine. So `main` runs them on one
+    /// small (batches of 256-512 rows, layers 64-180 wide): split over threads they run slower, about half
+    /// the pursuit updates per second on this project's 2-core machine (the README's benchmark table,
+    /// `bench --what train` with and without `RAYON_NUM_THREADS=2`). So `main` runs them on one
     /// thread unless `RAYON_NUM_THREADS` says otherwise; the results are the same bit for bit.
     pub fn trains(&self) -> bool {
         match &self.command {

@@ -310,6 +310,8 @@ impl Env {
             a.reset(&mut rng)?;
         }
         self.sim = Sim::new(&self.world, seed)?;
+        // the last episode's actions are not this one's (`applied_actions` reads zeros until the first step)
+        self.actions.fill([0.0; 2]);
         self.noise_rng = ChaCha8Rng::seed_from_u64(seed);
         self.noise_rng.set_stream(2);
         self.refresh();

@@ -70,7 +70,12 @@ pub fn random_sequential(a: &Assembly, n: usize, tries: usize, seed: u64) -> Seq
 /// Place `n` robots on `a`'s shape with no pair closer than `a.r_avoid()`, covering as many cells as the
 /// search finds (`iters` random moves after the lattice, from `seed`).
 pub fn spaced_cover(a: &Assembly, n: usize, iters: usize, seed: u64) -> Packing {
-    let r = a.r_avoid();
+    spaced_cover_at(a, n, a.r_avoid(), iters, seed)
+}
+
+/// [`spaced_cover`] with the smallest spacing `r` (m) in place of r_avoid: a placement for robots that
+/// must stay wider apart, such as a swarm under the safety shield.
+pub fn spaced_cover_at(a: &Assembly, n: usize, r: f64, iters: usize, seed: u64) -> Packing {
     let (lattice_coverage, mut positions) = best_lattice(a, n, r);
     let coverage = improve(a, &mut positions, r, iters, seed);
     Packing {

@@ -911,7 +911,7 @@ impl Trainer {
             .filter(|a| a.spacing_cost != 0.0 || a.shield_cost != 0.0)
             .map_or(null.clone(), |a| {
                 serde_json::json!({"kind": "costs per step",
-                    "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance) - shield_cost * |shielded action - policy action|",
+                    "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance) - shield_cost * |shielded action - the action before the shield (the policy action after the reflex)|",
                     "spacing_cost": a.spacing_cost, "shield_cost": a.shield_cost})
             });
         let difference = asm

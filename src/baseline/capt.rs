@@ -1,0 +1,250 @@
+//! A centralised planner for shape assembly: concurrent assignment and planning of trajectories (CAPT) of
+//! M. Turpin, N. Michael, V. Kumar, "CAPT: Concurrent assignment and planning of trajectories for multiple
+//! robots", The International Journal of Robotics Research 33(1), 98-112 (2014), with goals from the
+//! packing search of [`crate::task::packing`].
+//!
+//! It is the reference the learned and rule-based assembly controllers are measured against: it knows the
+//! whole shape and every robot's position, which no robot of the task senses. At the first step of an
+//! episode (and whenever the shape or the swarm's size changes) it
+//! - places one goal per robot on the shape with no two goals closer than `spacing * r_avoid`
+//!   ([`packing::spaced_cover_at`]: the best hexagonal lattice, then `iters` coverage-keeping random moves),
+//!   so that a swarm at its goals covers what the packing covers;
+//! - assigns the robots to the goals by the minimum sum of squared distances (the Hungarian algorithm on
+//!   squared distances in whole square micrometres), the assignment under which CAPT's straight paths keep
+//!   robots apart;
+//! - times every path to end together at `t_f = max_i |g_i - s_i| / (speed * v_top)`.
+//!
+//! Each step a robot tracks its reference point `x_i(t) = s_i + min(t / t_f, 1) (g_i - s_i)` with the
+//! feed-forward velocity `(g_i - s_i) / t_f` (zero after `t_f`) plus `gain * (x_i(t) - p_i)`, capped at
+//! `speed` times its top speed and reached in one step where the force box allows, as
+//! [`super::meanshift`] does. Where goals outnumber robots (never for the shipped shapes) the nearest goals
+//! are used; where robots outnumber the goals the packing found, the robots left over hold still.
+//! Deterministic: the packing's random moves come from `seed` of the `[capt]` table.
+
+use super::{check, check_range, top_speed};
+use crate::control::Controller;
+use crate::error::{Error, Result};
+use crate::robot::Drive;
+use crate::task::assembly::Assembly;
+use crate::task::{packing, Env, Task};
+use pathfinding::kuhn_munkres::kuhn_munkres_min;
+use pathfinding::matrix::Matrix;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The `[capt]` table of a `--controller-config` file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CaptParams {
+    /// The goals' smallest spacing as a multiple of the task's r_avoid, in [1, 2]. Default 1.02: a little
+    /// wider than the safety shield's 1.01, so that robots at their goals never wake the shield.
+    pub spacing: f64,
+    /// Cruise speed as a fraction of the robot's top speed, in (0, 1]. Default 0.8.
+    pub speed: f64,
+    /// Gain (1/s) pulling a robot back to its reference point. Default 2.
+    pub gain: f64,
+    /// Random moves of the packing search after the lattice. Default 20000.
+    pub iters: usize,
+    /// Seed of the packing search's random moves. Default 1.
+    pub seed: u64,
+}
+
+impl Default for CaptParams {
+    fn default() -> Self {
+        CaptParams {
+            spacing: 1.02,
+            speed: 0.8,
+            gain: 2.0,
+            iters: 20_000,
+            seed: 1,
+        }
+    }
+}
+
+impl CaptParams {
+    /// Check every value; errors name `file`, `[capt]` and the key.
+    pub fn validate(&self, file: &Path) -> Result<()> {
+        let t = "capt";
+        check(file, t, "spacing", self.spacing, 0.0, false)?;
+        check_range(file, t, "spacing", self.spacing, 1.0, 2.0)?;
+        check(file, t, "speed", self.speed, 0.0, false)?;
+        check_range(file, t, "speed", self.speed, 0.0, 1.0)?;
+        check(file, t, "gain", self.gain, 0.0, true)
+    }
+}
+
+/// One episode's plan: start, goal and the common arrival time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Where each member started (m).
+    pub start: Vec<[f64; 2]>,
+    /// Each member's goal (m); `None` for a member left without one.
+    pub goal: Vec<Option<[f64; 2]>>,
+    /// Arrival time of every path (s); 0 when no member has to move.
+    pub t_f: f64,
+    /// The step the plan was made at.
+    pub step0: u64,
+    /// The fraction of the shape's cells the goals cover (the packing's coverage).
+    pub goal_coverage: f64,
+    /// The shape it was made for (its number of cells and first cell).
+    key: (usize, [f64; 2]),
+}
+
+/// The CAPT controller of one team of an assembly world of holonomic robots.
+#[derive(Debug, Clone)]
+pub struct Capt {
+    params: CaptParams,
+    plan: Option<Plan>,
+    /// The step of the last call: a step count that does not grow means a new episode.
+    last_step: Option<u64>,
+}
+
+impl Capt {
+    /// A controller with `params`.
+    pub fn new(params: CaptParams) -> Self {
+        Capt {
+            params,
+            plan: None,
+            last_step: None,
+        }
+    }
+
+    /// The current plan, once the controller has acted.
+    pub fn plan(&self) -> Option<&Plan> {
+        self.plan.as_ref()
+    }
+
+    /// The plan for robots at `start` on `task`'s shape, moving at `v` m/s, made at step `step0`.
+    pub fn make_plan(&self, task: &Assembly, start: &[[f64; 2]], v: f64, step0: u64) -> Plan {
+        let n = start.len();
+        let p = packing::spaced_cover_at(
+            task,
+            n,
+            self.params.spacing * task.r_avoid(),
+            self.params.iters,
+            self.params.seed,
+        );
+        let goals = p.positions;
+        let mut goal = vec![None; n];
+        if !goals.is_empty() && n > 0 {
+            // squared distances in whole square micrometres: exact integer costs for the Hungarian
+            // algorithm (a 10 m path is 1e14, far from i64's limit)
+            let cost = |s: [f64; 2], g: [f64; 2]| -> i64 {
+                let d = (s[0] - g[0]).powi(2) + (s[1] - g[1]).powi(2);
+                (d * 1e12).round() as i64
+            };
+            if n <= goals.len() {
+                let m = Matrix::from_fn(n, goals.len(), |(i, j)| cost(start[i], goals[j]));
+                let (_, col) = kuhn_munkres_min(&m);
+                for (i, &j) in col.iter().enumerate() {
+                    goal[i] = Some(goals[j]);
+                }
+            } else {
+                let m = Matrix::from_fn(goals.len(), n, |(j, i)| cost(start[i], goals[j]));
+                let (_, col) = kuhn_munkres_min(&m);
+                for (j, &i) in col.iter().enumerate() {
+                    goal[i] = Some(goals[j]);
+                }
+            }
+        }
+        let longest = start
+            .iter()
+            .zip(&goal)
+            .filter_map(|(s, g)| g.map(|g| (g[0] - s[0]).hypot(g[1] - s[1])))
+            .fold(0.0, f64::max);
+        let t_f = if v > 0.0 { longest / v } else { 0.0 };
+        Plan {
+            start: start.to_vec(),
+            goal,
+            t_f,
+            step0,
+            goal_coverage: p.coverage,
+            key: shape_key(task),
+        }
+    }
+
+    /// The desired velocity (m/s, before the speed cap) of member `k` at `p`, `t` seconds into the plan.
+    pub fn desired(&self, plan: &Plan, k: usize, p: [f64; 2], t: f64) -> [f64; 2] {
+        let Some(g) = plan.goal[k] else {
+            return [0.0; 2];
+        };
+        let s = plan.start[k];
+        let (beta, ff) = if plan.t_f > 0.0 && t < plan.t_f {
+            (t / plan.t_f, 1.0 / plan.t_f)
+        } else {
+            (1.0, 0.0)
+        };
+        let x = [s[0] + beta * (g[0] - s[0]), s[1] + beta * (g[1] - s[1])];
+        let gain = self.params.gain;
+        [
+            ff * (g[0] - s[0]) + gain * (x[0] - p[0]),
+            ff * (g[1] - s[1]) + gain * (x[1] - p[1]),
+        ]
+    }
+}
+
+fn shape_key(task: &Assembly) -> (usize, [f64; 2]) {
+    let cells = task.shape().cells();
+    (cells.len(), cells.first().copied().unwrap_or([0.0; 2]))
+}
+
+impl Controller for Capt {
+    fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
+        let env: &Env = env;
+        let members = env.members(team);
+        if out.len() != 2 * members.len() {
+            return Err(Error::Invalid(format!(
+                "capt: {} action values for {} members",
+                out.len(),
+                members.len()
+            )));
+        }
+        let Task::Assembly(task) = env.task() else {
+            return Err(Error::Invalid(
+                "capt: the controller needs an assembly world".into(),
+            ));
+        };
+        let sim = env.sim();
+        let dt = sim.physics().dt;
+        let step = sim.step_count();
+        let mut v_plan = f64::INFINITY;
+        for &i in members {
+            let robot = &sim.agents()[i].robot;
+            if robot.drive != Drive::Holonomic {
+                return Err(Error::Invalid(format!(
+                    "capt: robot {i} is not holonomic (the controller sets a velocity)"
+                )));
+            }
+            v_plan = v_plan.min(self.params.speed * top_speed(robot));
+        }
+        let reset = self.last_step.is_some_and(|l| step <= l);
+        self.last_step = Some(step);
+        let stale = match &self.plan {
+            None => true,
+            Some(p) => reset || p.start.len() != members.len() || p.key != shape_key(task),
+        };
+        if stale {
+            let start: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
+            let v = if v_plan.is_finite() { v_plan } else { 0.0 };
+            self.plan = Some(self.make_plan(task, &start, v, step));
+        }
+        let Some(plan) = self.plan.as_ref() else {
+            return Ok(());
+        };
+        let t = (step - plan.step0) as f64 * dt;
+        for (k, &i) in members.iter().enumerate() {
+            let robot = &sim.agents()[i].robot;
+            let mut v = self.desired(plan, k, sim.positions()[i], t);
+            let cap = self.params.speed * top_speed(robot);
+            let n = v[0].hypot(v[1]);
+            if n > cap {
+                v = [v[0] * cap / n, v[1] * cap / n];
+            }
+            let vel = sim.velocities()[i];
+            for c in 0..2 {
+                out[2 * k + c] = robot.action_to_reach(vel[c], v[c], dt) as f32;
+            }
+        }
+        Ok(())
+    }
+}

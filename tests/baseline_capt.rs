@@ -1,0 +1,148 @@
+//! The CAPT assembly planner (Turpin et al. 2014): its goals are spaced, its assignment is optimal, under the
+//! safety shield it fills the star to the packing's level, it is deterministic, and bad settings or worlds
+//! are clear errors.
+mod common;
+
+use swarmlens::baseline::capt::{Capt, CaptParams};
+use swarmlens::baseline::BaselineConfig;
+use swarmlens::control::{self, act_all, Controller};
+use swarmlens::task::{Env, Task};
+use swarmlens::world::World;
+
+fn star(shield: bool) -> World {
+    let path = common::root().join("worlds").join("star_assembly.toml");
+    let sets: Vec<String> = if shield {
+        vec!["task.shield_range=1.01".into()]
+    } else {
+        Vec::new()
+    };
+    World::load_with(path, &sets).unwrap()
+}
+
+/// Coverage and close pairs at the end of `steps` steps of `world` with seed `seed` under CAPT, and every
+/// step's actions.
+fn run(world: &World, seed: u64, steps: usize) -> (f64, f64, Vec<Vec<f32>>) {
+    let mut env = Env::new(world, seed).unwrap();
+    let mut ctls: Vec<Box<dyn Controller>> = vec![Box::new(Capt::new(CaptParams::default()))];
+    let mut acts = vec![Vec::new()];
+    let mut log = Vec::new();
+    for _ in 0..steps {
+        act_all(&mut ctls, &mut env, &mut acts).unwrap();
+        log.push(acts[0].clone());
+        env.step(&[acts[0].as_slice()]).unwrap();
+    }
+    let names = env.task().metric_names();
+    let m = env.metrics();
+    let get = |n: &str| m[names.iter().position(|x| *x == n).unwrap()];
+    (get("coverage"), get("reward_collisions"), log)
+}
+
+#[test]
+fn capt_goals_are_spaced_and_the_assignment_cannot_be_improved_by_a_swap() {
+    let world = star(false);
+    let env = Env::new(&world, 1000).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("the star world is an assembly world")
+    };
+    let start: Vec<[f64; 2]> = env.sim().positions().to_vec();
+    let capt = Capt::new(CaptParams::default());
+    let plan = capt.make_plan(task, &start, 0.5, 0);
+    let goals: Vec<[f64; 2]> = plan.goal.iter().map(|g| g.expect("a goal each")).collect();
+    assert_eq!(goals.len(), 30);
+    let r = 1.02 * task.r_avoid();
+    for i in 0..goals.len() {
+        for j in 0..i {
+            let d = (goals[i][0] - goals[j][0]).hypot(goals[i][1] - goals[j][1]);
+            assert!(d >= r * (1.0 - 1e-9), "goals {i} and {j} are {d} m apart");
+        }
+    }
+    assert!(
+        plan.goal_coverage > 0.9,
+        "goals cover {}",
+        plan.goal_coverage
+    );
+    // the minimum sum of squared distances: no exchange of two robots' goals lowers it
+    let sq = |s: [f64; 2], g: [f64; 2]| (s[0] - g[0]).powi(2) + (s[1] - g[1]).powi(2);
+    for i in 0..30 {
+        for j in 0..i {
+            let now = sq(start[i], goals[i]) + sq(start[j], goals[j]);
+            let swapped = sq(start[i], goals[j]) + sq(start[j], goals[i]);
+            assert!(
+                swapped >= now - 1e-9,
+                "swapping {i} and {j}: {swapped} < {now}"
+            );
+        }
+    }
+    // every path ends together, at the longest path's length over the speed
+    let longest = start
+        .iter()
+        .zip(&goals)
+        .map(|(s, g)| sq(*s, *g).sqrt())
+        .fold(0.0, f64::max);
+    assert!((plan.t_f - longest / 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn capt_fills_the_star_under_the_shield_beyond_the_learned_policies() {
+    // the shipped policy covers 0.81 of the star on the test seeds under the shield; the planner, which
+    // knows the whole shape, reaches the packing's level with no pair closer than r_avoid at the end
+    let (cov, pairs, _) = run(&star(true), 1000, 300);
+    assert!(cov > 0.86, "coverage {cov}");
+    assert_eq!(pairs, 0.0, "{pairs} close pairs");
+    // the zero controller leaves the start cluster where it is
+    let world = star(true);
+    let mut env = Env::new(&world, 1000).unwrap();
+    for _ in 0..300 {
+        env.step(&[&[0.0; 60]]).unwrap();
+    }
+    let names = env.task().metric_names();
+    let zero = env.metrics()[names.iter().position(|x| *x == "coverage").unwrap()];
+    assert!(cov > zero + 0.4, "{cov} against zero's {zero}");
+}
+
+#[test]
+fn capt_is_deterministic_replans_each_episode_and_its_actions_stay_in_the_force_box() {
+    let world = star(false);
+    let (_, _, a) = run(&world, 7, 40);
+    let (_, _, b) = run(&world, 7, 40);
+    assert_eq!(a, b);
+    assert!(a.iter().flatten().all(|x| x.is_finite() && x.abs() <= 1.0));
+    // one controller over two episodes acts in the second as a fresh one does: it plans again at the reset
+    let mut env = Env::new(&world, 7).unwrap();
+    let mut ctls: Vec<Box<dyn Controller>> = vec![Box::new(Capt::new(CaptParams::default()))];
+    let mut acts = vec![Vec::new()];
+    for _ in 0..20 {
+        act_all(&mut ctls, &mut env, &mut acts).unwrap();
+        env.step(&[acts[0].as_slice()]).unwrap();
+    }
+    env.reset(8).unwrap();
+    act_all(&mut ctls, &mut env, &mut acts).unwrap();
+    let (_, _, fresh) = run(&world, 8, 1);
+    assert_eq!(acts[0], fresh[0]);
+}
+
+#[test]
+fn capt_errors_are_clear() {
+    // a pursuit world has no shape to assemble
+    let world = common::shipped("pursuit_open.toml");
+    let mut env = Env::new(&world, 1).unwrap();
+    let mut c = Capt::new(CaptParams::default());
+    let mut out = vec![0.0f32; 2 * env.members(0).len()];
+    let e = c.act(&mut env, 0, &mut out).unwrap_err().to_string();
+    assert!(e.contains("assembly"), "{e}");
+    // a spacing below r_avoid is refused, naming the file, the table and the key
+    let e = BaselineConfig::from_toml("[capt]\nspacing = 0.5\n", common::p("bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("[capt]") && e.contains("spacing"),
+        "{e}"
+    );
+    // unknown keys too
+    let e = BaselineConfig::from_toml("[capt]\nspeeed = 0.5\n", common::p("bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("speeed"), "{e}");
+    // and it is reachable by name
+    assert!(control::builtin("capt", 0, 1, None).is_ok());
+}
