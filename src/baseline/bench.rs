@@ -11,12 +11,14 @@ use crate::world::World;
 use std::time::{Duration, Instant};
 
 /// Nanoseconds per agent-step of each controller (`zero`, `random`, and with default parameters `vicsek`,
-/// `reynolds`, `couzin`, or `meanshift` in an assembly world) on `world` over `steps` steps, then
-/// `env.step` (physics, contacts and rewards; no observations) as the last entry.
+/// `reynolds`, `couzin`, or `meanshift` and `capt` in an assembly world) on `world` over `steps` steps,
+/// then `env.step` (physics, contacts and rewards; no observations) as the last entry. `capt` plans at the
+/// first step of each episode (packing search and assignment), so its figure is that plan spread over the
+/// episode's steps plus the tracking.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
     let assembly = matches!(world.spec.task, Some(crate::task::TaskSpec::Assembly(_)));
     let names: &[&str] = if assembly {
-        &["zero", "random", "meanshift"]
+        &["zero", "random", "meanshift", "capt"]
     } else {
         &["zero", "random", "vicsek", "reynolds", "couzin"]
     };
