@@ -22,19 +22,12 @@ fn star(shield: bool) -> World {
 /// Coverage and close pairs at the end of `steps` steps of `world` with seed `seed` under CAPT, and every
 /// step's actions.
 fn run(world: &World, seed: u64, steps: usize) -> (f64, f64, Vec<Vec<f32>>) {
-    let mut env = Env::new(world, seed).unwrap();
-    let mut ctls: Vec<Box<dyn Controller>> = vec![Box::new(Capt::new(CaptParams::default()))];
-    let mut acts = vec![Vec::new()];
-    let mut log = Vec::new();
-    for _ in 0..steps {
-        act_all(&mut ctls, &mut env, &mut acts).unwrap();
-        log.push(acts[0].clone());
-        env.step(&[acts[0].as_slice()]).unwrap();
-    }
-    let names = env.task().metric_names();
-    let m = env.metrics();
-    let get = |n: &str| m[names.iter().position(|x| *x == n).unwrap()];
-    (get("coverage"), get("reward_collisions"), log)
+    common::run_assembly(
+        world,
+        seed,
+        steps,
+        Box::new(Capt::new(CaptParams::default())),
+    )
 }
 
 #[test]

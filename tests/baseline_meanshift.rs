@@ -4,26 +4,14 @@ mod common;
 
 use swarmlens::baseline::meanshift::{MeanShift, MeanShiftParams};
 use swarmlens::baseline::BaselineConfig;
-use swarmlens::control::{self, act_all, Controller};
+use swarmlens::control;
 use swarmlens::task::{Env, Task};
 
 /// Coverage and close pairs (the reward's collisions) at the end of `steps` steps of the star world with
 /// seed `seed`, every robot driven by the mean-shift controller with `p`; and the actions of every step.
 fn run_star(p: MeanShiftParams, seed: u64, steps: usize) -> (f64, f64, Vec<Vec<f32>>) {
     let world = common::shipped("star_assembly.toml");
-    let mut env = Env::new(&world, seed).unwrap();
-    let mut ctls: Vec<Box<dyn Controller>> = vec![Box::new(MeanShift::new(p))];
-    let mut acts = vec![Vec::new()];
-    let mut log = Vec::new();
-    for _ in 0..steps {
-        act_all(&mut ctls, &mut env, &mut acts).unwrap();
-        log.push(acts[0].clone());
-        env.step(&[acts[0].as_slice()]).unwrap();
-    }
-    let names = env.task().metric_names();
-    let m = env.metrics();
-    let get = |n: &str| m[names.iter().position(|x| *x == n).unwrap()];
-    (get("coverage"), get("reward_collisions"), log)
+    common::run_assembly(&world, seed, steps, Box::new(MeanShift::new(p)))
 }
 
 #[test]

@@ -21,12 +21,11 @@
 //! are used; where robots outnumber the goals the packing found, the robots left over hold still.
 //! Deterministic: the packing's random moves come from `seed` of the `[capt]` table.
 
-use super::{check, check_range, top_speed};
+use super::{check, check_range, holonomic_assembly_team, reach_velocity, top_speed};
 use crate::control::Controller;
-use crate::error::{Error, Result};
-use crate::robot::Drive;
+use crate::error::Result;
 use crate::task::assembly::Assembly;
-use crate::task::{packing, Env, Task};
+use crate::task::{packing, Env};
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 use pathfinding::matrix::Matrix;
 use serde::{Deserialize, Serialize};
@@ -191,32 +190,14 @@ fn shape_key(task: &Assembly) -> (usize, [f64; 2]) {
 impl Controller for Capt {
     fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
         let env: &Env = env;
-        let members = env.members(team);
-        if out.len() != 2 * members.len() {
-            return Err(Error::Invalid(format!(
-                "capt: {} action values for {} members",
-                out.len(),
-                members.len()
-            )));
-        }
-        let Task::Assembly(task) = env.task() else {
-            return Err(Error::Invalid(
-                "capt: the controller needs an assembly world".into(),
-            ));
-        };
+        let (task, members) = holonomic_assembly_team("capt", env, team, out.len())?;
         let sim = env.sim();
         let dt = sim.physics().dt;
         let step = sim.step_count();
-        let mut v_plan = f64::INFINITY;
-        for &i in members {
-            let robot = &sim.agents()[i].robot;
-            if robot.drive != Drive::Holonomic {
-                return Err(Error::Invalid(format!(
-                    "capt: robot {i} is not holonomic (the controller sets a velocity)"
-                )));
-            }
-            v_plan = v_plan.min(self.params.speed * top_speed(robot));
-        }
+        let v_plan = members
+            .iter()
+            .map(|&i| self.params.speed * top_speed(&sim.agents()[i].robot))
+            .fold(f64::INFINITY, f64::min);
         let reset = self.last_step.is_some_and(|l| step <= l);
         self.last_step = Some(step);
         let stale = match &self.plan {
@@ -233,17 +214,15 @@ impl Controller for Capt {
         };
         let t = (step - plan.step0) as f64 * dt;
         for (k, &i) in members.iter().enumerate() {
-            let robot = &sim.agents()[i].robot;
-            let mut v = self.desired(plan, k, sim.positions()[i], t);
-            let cap = self.params.speed * top_speed(robot);
-            let n = v[0].hypot(v[1]);
-            if n > cap {
-                v = [v[0] * cap / n, v[1] * cap / n];
-            }
-            let vel = sim.velocities()[i];
-            for c in 0..2 {
-                out[2 * k + c] = robot.action_to_reach(vel[c], v[c], dt) as f32;
-            }
+            let v = self.desired(plan, k, sim.positions()[i], t);
+            reach_velocity(
+                &sim.agents()[i].robot,
+                sim.velocities()[i],
+                v,
+                self.params.speed,
+                dt,
+                &mut out[2 * k..2 * k + 2],
+            );
         }
         Ok(())
     }

@@ -21,11 +21,10 @@
 //! velocity-consensus term for their second-order robots; here the one-step velocity control damps instead.
 //! The controller is deterministic: no noise.
 
-use super::{check, check_range, top_speed};
+use super::{check, check_range, holonomic_assembly_team, reach_velocity};
 use crate::control::Controller;
-use crate::error::{Error, Result};
-use crate::robot::Drive;
-use crate::task::{Env, Task};
+use crate::error::Result;
+use crate::task::Env;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -129,41 +128,22 @@ impl MeanShift {
 impl Controller for MeanShift {
     fn act(&mut self, env: &mut Env, team: usize, out: &mut [f32]) -> Result<()> {
         let env: &Env = env;
-        let members = env.members(team);
-        if out.len() != 2 * members.len() {
-            return Err(Error::Invalid(format!(
-                "meanshift: {} action values for {} members",
-                out.len(),
-                members.len()
-            )));
-        }
-        let Task::Assembly(task) = env.task() else {
-            return Err(Error::Invalid(
-                "meanshift: the controller needs an assembly world".into(),
-            ));
-        };
+        let (task, members) = holonomic_assembly_team("meanshift", env, team, out.len())?;
         let sim = env.sim();
         let dt = sim.physics().dt;
         let mut team_pos = std::mem::take(&mut self.team_pos);
         team_pos.clear();
         team_pos.extend(members.iter().map(|&i| sim.positions()[i]));
         for (k, &i) in members.iter().enumerate() {
-            let robot = &sim.agents()[i].robot;
-            if robot.drive != Drive::Holonomic {
-                return Err(Error::Invalid(format!(
-                    "meanshift: robot {i} is not holonomic (the controller sets a velocity)"
-                )));
-            }
-            let mut v = self.desired(task, team_pos[k], &team_pos);
-            let cap = self.params.speed * top_speed(robot);
-            let n = v[0].hypot(v[1]);
-            if n > cap {
-                v = [v[0] * cap / n, v[1] * cap / n];
-            }
-            let vel = sim.velocities()[i];
-            for c in 0..2 {
-                out[2 * k + c] = robot.action_to_reach(vel[c], v[c], dt) as f32;
-            }
+            let v = self.desired(task, team_pos[k], &team_pos);
+            reach_velocity(
+                &sim.agents()[i].robot,
+                sim.velocities()[i],
+                v,
+                self.params.speed,
+                dt,
+                &mut out[2 * k..2 * k + 2],
+            );
         }
         self.team_pos = team_pos;
         Ok(())

@@ -515,6 +515,58 @@ pub fn unit_or(v: [f64; 2], fallback: [f64; 2]) -> [f64; 2] {
     }
 }
 
+/// The assembly task of `env` and the members of `team`, for the velocity controller `name` of holonomic
+/// robots (`meanshift`, `capt`) asked for `out_len` action values: errors if the count is not two per
+/// member, the world is not an assembly world, or a member is not holonomic.
+pub(crate) fn holonomic_assembly_team<'a>(
+    name: &str,
+    env: &'a Env,
+    team: usize,
+    out_len: usize,
+) -> Result<(&'a crate::task::assembly::Assembly, &'a [usize])> {
+    let members = env.members(team);
+    if out_len != 2 * members.len() {
+        return Err(Error::Invalid(format!(
+            "{name}: {out_len} action values for {} members",
+            members.len()
+        )));
+    }
+    let Task::Assembly(task) = env.task() else {
+        return Err(Error::Invalid(format!(
+            "{name}: the controller needs an assembly world"
+        )));
+    };
+    for &i in members {
+        if env.sim().agents()[i].robot.drive != Drive::Holonomic {
+            return Err(Error::Invalid(format!(
+                "{name}: robot {i} is not holonomic (the controller sets a velocity)"
+            )));
+        }
+    }
+    Ok((task, members))
+}
+
+/// The two action values (into `out`) that take a holonomic `robot` moving at `vel` to the desired
+/// velocity `v`, capped at `speed` times its [`top_speed`], in one step of `dt` where its force box allows
+/// ([`Robot::action_to_reach`]).
+pub(crate) fn reach_velocity(
+    robot: &Robot,
+    vel: [f64; 2],
+    mut v: [f64; 2],
+    speed: f64,
+    dt: f64,
+    out: &mut [f32],
+) {
+    let cap = speed * top_speed(robot);
+    let n = v[0].hypot(v[1]);
+    if n > cap {
+        v = [v[0] * cap / n, v[1] * cap / n];
+    }
+    for c in 0..2 {
+        out[c] = robot.action_to_reach(vel[c], v[c], dt) as f32;
+    }
+}
+
 /// The robot's top speed: `min(max_speed, max_force / drag)` (its terminal speed under full thrust).
 pub fn top_speed(r: &Robot) -> f64 {
     if r.drag > 0.0 {

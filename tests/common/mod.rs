@@ -97,3 +97,26 @@ pub fn swarmlens(args: &[&str]) -> std::process::Output {
         .output()
         .expect("run swarmlens")
 }
+
+/// Coverage and close pairs (the reward's collisions) at the end of `steps` steps of the one-team assembly
+/// `world` with seed `seed`, its robots driven by `ctl`; and every step's actions.
+pub fn run_assembly(
+    world: &World,
+    seed: u64,
+    steps: usize,
+    ctl: Box<dyn swarmlens::control::Controller>,
+) -> (f64, f64, Vec<Vec<f32>>) {
+    let mut env = swarmlens::task::Env::new(world, seed).unwrap();
+    let mut ctls = vec![ctl];
+    let mut acts = vec![Vec::new()];
+    let mut log = Vec::new();
+    for _ in 0..steps {
+        swarmlens::control::act_all(&mut ctls, &mut env, &mut acts).unwrap();
+        log.push(acts[0].clone());
+        env.step(&[acts[0].as_slice()]).unwrap();
+    }
+    let names = env.task().metric_names();
+    let m = env.metrics();
+    let get = |n: &str| m[names.iter().position(|x| *x == n).unwrap()];
+    (get("coverage"), get("reward_collisions"), log)
+}
