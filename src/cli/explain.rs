@@ -207,7 +207,11 @@ struct Setup {
 }
 
 fn setup(a: &ExplainArgs, seed: u64) -> Result<Setup> {
-    let mut world = World::load_with(a.world_path()?, &a.set)?;
+    setup_with(a, World::load_with(a.world_path()?, &a.set)?, seed)
+}
+
+/// [`setup`] for a `world` already loaded from `a`'s world file and `--set`s.
+fn setup_with(a: &ExplainArgs, mut world: World, seed: u64) -> Result<Setup> {
     if let Some(t) = &a.without_team {
         if world.team_index(t).is_none() {
             return Err(Error::input(
@@ -1058,7 +1062,7 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
             ),
         ));
     }
-    let mut s = setup(&args, a.seed)?;
+    let mut s = setup_with(&args, world, a.seed)?;
     let hw = s.env.sim().arena().half_width();
     let policy = s.model.for_team(&s.env, s.team)?;
     let mut ctls = controllers(&args, &s, a.seed)?;
