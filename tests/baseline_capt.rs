@@ -83,13 +83,8 @@ fn capt_fills_the_star_under_the_shield_beyond_the_learned_policies() {
     assert!(cov > 0.86, "coverage {cov}");
     assert_eq!(pairs, 0.0, "{pairs} close pairs");
     // the zero controller leaves the start cluster where it is
-    let world = star(true);
-    let mut env = Env::new(&world, 1000).unwrap();
-    for _ in 0..300 {
-        env.step(&[&[0.0; 60]]).unwrap();
-    }
-    let names = env.task().metric_names();
-    let zero = env.metrics()[names.iter().position(|x| *x == "coverage").unwrap()];
+    let zero_ctl = control::builtin("zero", 0, 1, None).unwrap();
+    let (zero, _, _) = common::run_assembly(&star(true), 1000, 300, zero_ctl);
     assert!(cov > zero + 0.4, "{cov} against zero's {zero}");
 }
 

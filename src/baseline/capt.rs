@@ -194,10 +194,6 @@ impl Controller for Capt {
         let sim = env.sim();
         let dt = sim.physics().dt;
         let step = sim.step_count();
-        let v_plan = members
-            .iter()
-            .map(|&i| self.params.speed * top_speed(&sim.agents()[i].robot))
-            .fold(f64::INFINITY, f64::min);
         let reset = self.last_step.is_some_and(|l| step <= l);
         self.last_step = Some(step);
         let stale = match &self.plan {
@@ -206,6 +202,11 @@ impl Controller for Capt {
         };
         if stale {
             let start: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
+            // the slowest member's cruise speed sets the common arrival time
+            let v_plan = members
+                .iter()
+                .map(|&i| self.params.speed * top_speed(&sim.agents()[i].robot))
+                .fold(f64::INFINITY, f64::min);
             let v = if v_plan.is_finite() { v_plan } else { 0.0 };
             self.plan = Some(self.make_plan(task, &start, v, step));
         }
