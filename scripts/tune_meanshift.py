@@ -23,7 +23,7 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("SWARMLENS_BIN", os.path.join(ROOT, "target/release/swarmlens"))
-KEYS = ["enter", "explore", "avoid", "spacing", "speed"]
+KEYS = ["enter", "explore", "avoid", "spacing", "speed", "lloyd"]
 
 
 def floats(text):
@@ -64,9 +64,11 @@ def main():
     p.add_argument("--avoid", type=floats, default=[0.0, 2.0, 4.0])
     p.add_argument("--spacing", type=floats, default=[1.0])
     p.add_argument("--speed", type=floats, default=[0.5, 0.75, 1.0])
+    p.add_argument("--lloyd", type=floats, default=[0.0], help="gains of the Lloyd term (default 0: off)")
     args = p.parse_args()
     worlds = args.worlds.split(",")
-    grid = list(itertools.product(args.enter, args.explore, args.avoid, args.spacing, args.speed))
+    grid = list(itertools.product(args.enter, args.explore, args.avoid, args.spacing, args.speed,
+                                 args.lloyd))
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         results = list(pool.map(lambda s: run(s, worlds, args), grid))
     rows = []

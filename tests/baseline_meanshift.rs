@@ -111,6 +111,70 @@ fn the_three_terms_point_where_they_should() {
 }
 
 #[test]
+fn the_lloyd_term_moves_a_robot_to_the_centroid_of_its_voronoi_cell() {
+    let world = common::shipped("star_assembly.toml");
+    let env = Env::new(&world, 1).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("an assembly world")
+    };
+    let shape = task.shape();
+    let r = task.spec.r_sense;
+    // the cell nearest the shape's centre of mass: the star's core, cells all round within r_sense
+    let cells = shape.cells();
+    let m = cells.iter().fold([0.0, 0.0], |a, g| {
+        [
+            a[0] + g[0] / cells.len() as f64,
+            a[1] + g[1] / cells.len() as f64,
+        ]
+    });
+    let p = cells[shape.nearest_cell(m).0];
+    // brute force: the mean of the cells within r of p that no robot of `others` is nearer to
+    let brute = |others: &[[f64; 2]]| {
+        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let own: Vec<[f64; 2]> = cells
+            .iter()
+            .copied()
+            .filter(|&g| dist(g, p) <= r && others.iter().all(|&q| dist(g, q) >= dist(g, p)))
+            .collect();
+        let n = own.len() as f64;
+        [
+            own.iter().map(|g| g[0]).sum::<f64>() / n,
+            own.iter().map(|g| g[1]).sum::<f64>() / n,
+        ]
+    };
+    let lloyd = MeanShiftParams {
+        enter: 0.0,
+        explore: 0.0,
+        avoid: 0.0,
+        lloyd: 2.0,
+        ..MeanShiftParams::default()
+    };
+    let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9;
+    // alone: the centroid of every cell within r_sense; the term is lloyd * (c - p)
+    let mut ms = MeanShift::new(lloyd);
+    let c = ms.voronoi_centroid(task, p, &[p]).unwrap();
+    assert!(close(c, brute(&[])), "{c:?} against {:?}", brute(&[]));
+    let v = ms.desired(task, p, &[p]);
+    assert!(
+        close(v, [2.0 * (c[0] - p[0]), 2.0 * (c[1] - p[1])]),
+        "{v:?}"
+    );
+    // a neighbour 0.2 m to the east takes the cells nearer to it: the robot is sent west
+    let q = [p[0] + 0.2, p[1]];
+    let c2 = ms.voronoi_centroid(task, p, &[p, q]).unwrap();
+    assert!(close(c2, brute(&[q])), "{c2:?} against {:?}", brute(&[q]));
+    assert!(c2[0] < c[0] - 0.05, "{c2:?} against {c:?} alone");
+    // a robot farther than 2 r_sense changes nothing; off (the default gain) the term is absent
+    let far = [p[0] + 2.0 * r + 0.01, p[1]];
+    assert_eq!(ms.voronoi_centroid(task, p, &[p, far]), Some(c));
+    let off = MeanShiftParams {
+        lloyd: 0.0,
+        ..lloyd
+    };
+    assert_eq!(MeanShift::new(off).desired(task, p, &[p, q]), [0.0, 0.0]);
+}
+
+#[test]
 fn bad_settings_and_worlds_are_clear_errors() {
     let dir = common::tempdir();
     let path = dir.path().join("c.toml");
@@ -127,6 +191,8 @@ fn bad_settings_and_worlds_are_clear_errors() {
     assert!(e.contains("speed"), "{e}");
     let e = bad("[meanshift]\navoid = nan\n");
     assert!(e.contains("avoid"), "{e}");
+    let e = bad("[meanshift]\nlloyd = -1.0\n");
+    assert!(e.contains("[meanshift]") && e.contains("lloyd"), "{e}");
     let e = bad("[meanshift]\nstiffness = 1.0\n");
     assert!(e.contains("stiffness"), "{e}");
     std::fs::write(&path, "[meanshift]\nspacing = 1.1\n").unwrap();

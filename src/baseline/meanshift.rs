@@ -3,7 +3,7 @@
 //! (2023), whose mean-shift condition the assembly reward reuses (PAPER-SPEC, reward condition 3).
 //!
 //! Each robot of an assembly world sets a desired velocity from three terms, all from what the task lets
-//! it sense:
+//! it sense, and a fourth, off by default, that senses more:
 //! - entering: `enter * (g* - p)` while outside the shape, `g*` the nearest cell centre (the observation's
 //!   target cell);
 //! - exploring: `explore * m`, `m = sum_k rho_k (g_k - p) / sum_k rho_k`, the mean-shift vector over the
@@ -14,6 +14,14 @@
 //!   `R = min(spacing * r_avoid, r_sense)`, a linear spring pushing them apart (the reward's condition 2
 //!   is `d_ij >= r_avoid`), with `u_ji` the unit vector from `j` to `i`. Every robot within `R` counts, not
 //!   only the observation's 6 nearest (at the spacings that matter, 0.3 m, there are rarely more).
+//!
+//! - centring (off by default, `lloyd > 0`): `lloyd * (c - p)`, `c` the centroid of the shape's cell centres
+//!   within `r_sense` that lie nearer to this robot than to any other of the team: its Voronoi cell in the
+//!   shape, cut at `r_sense`. This is Lloyd's step of the coverage control of J. Cortés, S. Martínez, T.
+//!   Karataş, F. Bullo, "Coverage control for mobile sensing networks", IEEE Transactions on Robotics and
+//!   Automation 20(2), 243-255 (2004), for a uniform density: it spreads the robots into centroidal
+//!   Voronoi cells, whose optimum is a hexagonal arrangement. It senses more than the task's observation
+//!   does: every cell within `r_sense`, occupied or not, and the robots within `2 r_sense`.
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
 //! allows (a holonomic drive: `f = drag v + m (v* - v) / dt`, each component clipped to the box;
@@ -42,6 +50,9 @@ pub struct MeanShiftParams {
     pub spacing: f64,
     /// Cap on the desired speed as a fraction of the robot's top speed, in (0, 1]. Default 0.5.
     pub speed: f64,
+    /// Gain (1/s) toward the centroid of the robot's Voronoi cell in the shape (Cortés et al. 2004).
+    /// Default 0: off, the rule of Sun et al.
+    pub lloyd: f64,
 }
 
 impl Default for MeanShiftParams {
@@ -52,6 +63,7 @@ impl Default for MeanShiftParams {
             avoid: 4.0,
             spacing: 1.0,
             speed: 0.5,
+            lloyd: 0.0,
         }
     }
 }
@@ -66,7 +78,8 @@ impl MeanShiftParams {
         check(file, t, "spacing", self.spacing, 0.0, false)?;
         check_range(file, t, "spacing", self.spacing, 0.0, 2.0)?;
         check(file, t, "speed", self.speed, 0.0, false)?;
-        check_range(file, t, "speed", self.speed, 0.0, 1.0)
+        check_range(file, t, "speed", self.speed, 0.0, 1.0)?;
+        check(file, t, "lloyd", self.lloyd, 0.0, true)
     }
 }
 
@@ -76,6 +89,7 @@ pub struct MeanShift {
     params: MeanShiftParams,
     free: Vec<(f64, usize)>,
     team_pos: Vec<[f64; 2]>,
+    near: Vec<[f64; 2]>,
 }
 
 impl MeanShift {
@@ -85,6 +99,7 @@ impl MeanShift {
             params,
             free: Vec::new(),
             team_pos: Vec::new(),
+            near: Vec::new(),
         }
     }
 
@@ -106,6 +121,12 @@ impl MeanShift {
                 v[1] += prm.enter * (g[1] - p[1]);
             }
         }
+        if prm.lloyd > 0.0 {
+            if let Some(c) = self.voronoi_centroid(task, p, team) {
+                v[0] += prm.lloyd * (c[0] - p[0]);
+                v[1] += prm.lloyd * (c[1] - p[1]);
+            }
+        }
         if let Some(m) = task.mean_shift(p, task.occupied(), &mut self.free) {
             v[0] += prm.explore * m[0];
             v[1] += prm.explore * m[1];
@@ -122,6 +143,35 @@ impl MeanShift {
             }
         }
         v
+    }
+
+    /// The centroid of the shape's cell centres within `r_sense` of `p` that are no nearer to another
+    /// robot of `team` (the robot at `p` itself skipped by distance); `None` when there is none.
+    pub fn voronoi_centroid(
+        &mut self,
+        task: &crate::task::assembly::Assembly,
+        p: [f64; 2],
+        team: &[[f64; 2]],
+    ) -> Option<[f64; 2]> {
+        let r = task.spec.r_sense;
+        // a cell within r of p is nearer to a robot than to p only if that robot is within 2 r of p
+        self.near.clear();
+        self.near.extend(team.iter().copied().filter(|q| {
+            let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+            d > 1e-9 && d < 2.0 * r
+        }));
+        let shape = task.shape();
+        let near = &self.near;
+        let (mut c, mut n) = ([0.0; 2], 0usize);
+        shape.for_each_cell_within(p, r, |k, d| {
+            let g = shape.cells()[k];
+            if near.iter().all(|q| (q[0] - g[0]).hypot(q[1] - g[1]) >= d) {
+                c[0] += g[0];
+                c[1] += g[1];
+                n += 1;
+            }
+        });
+        (n > 0).then(|| [c[0] / n as f64, c[1] / n as f64])
     }
 }
 
