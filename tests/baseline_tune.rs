@@ -271,12 +271,23 @@ fn controller_benchmark_reports_every_controller_and_the_physics() {
         assert!(ns.is_finite() && *ns > 0.0, "{n}: {ns} ns per agent-step");
         println!("{n}: {ns:.0} ns per agent-step");
     }
-    // an assembly world measures the assembly rule and the CAPT planner instead of the pursuit baselines
+    // an assembly world measures the assembly rule (with and without the Lloyd term) and the CAPT planner
+    // instead of the pursuit baselines
     let star =
         swarmlens::world::World::load(common::root().join("worlds/star_assembly.toml")).unwrap();
     let r = bench_controllers(&star, 20).unwrap();
     let names: Vec<&str> = r.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names, ["zero", "random", "meanshift", "capt", "env.step"]);
+    assert_eq!(
+        names,
+        [
+            "zero",
+            "random",
+            "meanshift",
+            "meanshift+lloyd",
+            "capt",
+            "env.step"
+        ]
+    );
     for (n, ns) in &r {
         assert!(ns.is_finite() && *ns > 0.0, "{n}: {ns} ns per agent-step");
     }

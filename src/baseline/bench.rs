@@ -4,6 +4,7 @@
 //! predators), one environment on one thread; only the controllers' `act` calls are timed, and `env.step`
 //! separately, so the two can be compared directly. Episodes restart when done.
 
+use super::meanshift::{MeanShift, MeanShiftParams};
 use crate::control::{act_all, builtin, Controller};
 use crate::error::Result;
 use crate::task::Env;
@@ -11,14 +12,15 @@ use crate::world::World;
 use std::time::{Duration, Instant};
 
 /// Nanoseconds per agent-step of each controller (`zero`, `random`, and with default parameters `vicsek`,
-/// `reynolds`, `couzin`, or `meanshift` and `capt` in an assembly world) on `world` over `steps` steps,
-/// then `env.step` (physics, contacts and rewards; no observations) as the last entry. `capt` plans at the
+/// `reynolds`, `couzin`, or in an assembly world `meanshift`, `meanshift+lloyd` (the Lloyd term on, gain 2)
+/// and `capt`) on `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no
+/// observations) as the last entry. `capt` plans at the
 /// first step of each episode (packing search and assignment), so its figure is that plan spread over the
 /// episode's steps plus the tracking.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
     let assembly = matches!(world.spec.task, Some(crate::task::TaskSpec::Assembly(_)));
     let names: &[&str] = if assembly {
-        &["zero", "random", "meanshift", "capt"]
+        &["zero", "random", "meanshift", "meanshift+lloyd", "capt"]
     } else {
         &["zero", "random", "vicsek", "reynolds", "couzin"]
     };
@@ -31,7 +33,13 @@ pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>
         let mut env = Env::new(world, seed)?;
         let teams = env.team_names().len();
         let mut ctls: Vec<Box<dyn Controller>> = (0..teams)
-            .map(|t| builtin(name, t, seed, None))
+            .map(|t| match name {
+                "meanshift+lloyd" => Ok(Box::new(MeanShift::new(MeanShiftParams {
+                    lloyd: 2.0,
+                    ..MeanShiftParams::default()
+                })) as Box<dyn Controller>),
+                _ => builtin(name, t, seed, None),
+            })
             .collect::<Result<_>>()?;
         let mut actions: Vec<Vec<f32>> = vec![Vec::new(); teams];
         let mut act_time = Duration::ZERO;

@@ -165,7 +165,11 @@ impl MeanShift {
         let (mut c, mut n) = ([0.0; 2], 0usize);
         shape.for_each_cell_within(p, r, |k, d| {
             let g = shape.cells()[k];
-            if near.iter().all(|q| (q[0] - g[0]).hypot(q[1] - g[1]) >= d) {
+            let d2 = d * d;
+            if near
+                .iter()
+                .all(|q| (q[0] - g[0]) * (q[0] - g[0]) + (q[1] - g[1]) * (q[1] - g[1]) >= d2)
+            {
                 c[0] += g[0];
                 c[1] += g[1];
                 n += 1;
