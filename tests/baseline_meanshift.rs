@@ -14,6 +14,14 @@ fn run_star(p: MeanShiftParams, seed: u64, steps: usize) -> (f64, f64, Vec<Vec<f
     common::run_assembly(&world, seed, steps, Box::new(MeanShift::new(p)))
 }
 
+/// The mean of `points`.
+fn centre(points: &[[f64; 2]]) -> [f64; 2] {
+    let n = points.len() as f64;
+    points
+        .iter()
+        .fold([0.0, 0.0], |a, g| [a[0] + g[0] / n, a[1] + g[1] / n])
+}
+
 #[test]
 fn meanshift_fills_the_star_and_its_spring_sets_the_spacing() {
     // the defaults: the spring acts inside r_avoid only, so the robots crowd a little and cover most cells
@@ -88,12 +96,7 @@ fn the_three_terms_point_where_they_should() {
     // exploring: from the cell farthest from the shape's centre (a star tip) the free cells lie inward,
     // so the mean-shift vector points back toward the centre
     let cells = shape.cells();
-    let c = cells.iter().fold([0.0, 0.0], |a, g| {
-        [
-            a[0] + g[0] / cells.len() as f64,
-            a[1] + g[1] / cells.len() as f64,
-        ]
-    });
+    let c = centre(cells);
     let tip = *cells
         .iter()
         .max_by(|a, b| {
@@ -121,13 +124,7 @@ fn the_lloyd_term_moves_a_robot_to_the_centroid_of_its_voronoi_cell() {
     let r = task.spec.r_sense;
     // the cell nearest the shape's centre of mass: the star's core, cells all round within r_sense
     let cells = shape.cells();
-    let m = cells.iter().fold([0.0, 0.0], |a, g| {
-        [
-            a[0] + g[0] / cells.len() as f64,
-            a[1] + g[1] / cells.len() as f64,
-        ]
-    });
-    let p = cells[shape.nearest_cell(m).0];
+    let p = cells[shape.nearest_cell(centre(cells)).0];
     // brute force: the mean of the cells within r of p that no robot of `others` is nearer to
     let brute = |others: &[[f64; 2]]| {
         let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
@@ -136,11 +133,7 @@ fn the_lloyd_term_moves_a_robot_to_the_centroid_of_its_voronoi_cell() {
             .copied()
             .filter(|&g| dist(g, p) <= r && others.iter().all(|&q| dist(g, q) >= dist(g, p)))
             .collect();
-        let n = own.len() as f64;
-        [
-            own.iter().map(|g| g[0]).sum::<f64>() / n,
-            own.iter().map(|g| g[1]).sum::<f64>() / n,
-        ]
+        centre(&own)
     };
     let lloyd = MeanShiftParams {
         enter: 0.0,
