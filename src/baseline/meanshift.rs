@@ -13,15 +13,14 @@
 //! - interacting: `avoid * sum_j (R - d_ij) u_ji` over the team's robots closer than
 //!   `R = min(spacing * r_avoid, r_sense)`, a linear spring pushing them apart (the reward's condition 2
 //!   is `d_ij >= r_avoid`), with `u_ji` the unit vector from `j` to `i`. Every robot within `R` counts, not
-//!   only the observation's 6 nearest (at the spacings that matter, 0.3 m, there are rarely more).
-//!
+//!   only the observation's 6 nearest (at the spacings that matter, 0.3 m, there are rarely more);
 //! - centring (off by default, `lloyd > 0`): `lloyd * (c - p)`, `c` the centroid of the shape's cell centres
 //!   within `r_sense` that lie nearer to this robot than to any other of the team: its Voronoi cell in the
 //!   shape, cut at `r_sense`. This is Lloyd's step of the coverage control of J. Cortés, S. Martínez, T.
 //!   Karataş, F. Bullo, "Coverage control for mobile sensing networks", IEEE Transactions on Robotics and
 //!   Automation 20(2), 243-255 (2004), for a uniform density: it spreads the robots into centroidal
-//!   Voronoi cells, whose optimum is a hexagonal arrangement. It senses more than the task's observation
-//!   does: every cell within `r_sense`, occupied or not, and the robots within `2 r_sense`.
+//!   Voronoi cells, which tend to hexagons. It senses more than the task's observation does: every cell
+//!   within `r_sense`, occupied or not, and the robots within `2 r_sense`.
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
 //! allows (a holonomic drive: `f = drag v + m (v* - v) / dt`, each component clipped to the box;
