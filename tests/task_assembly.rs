@@ -34,6 +34,7 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         reflex_range: 1.1,
         shield_range: 0.0,
         shield_cost: 0.0,
+        centroid_obs: false,
     }
 }
 
@@ -201,6 +202,63 @@ fn observation_slots_hold_what_their_names_say() {
     let at = |n: &str| o[l.index(n).unwrap()] as f64;
     assert!((at("target.dx") + 0.35).abs() < 1e-6 && at("target.dy").abs() < 1e-6);
     assert!((at("target.dvx") + 0.1).abs() < 1e-6 && (at("target.dvy") + 0.2).abs() < 1e-6);
+}
+
+#[test]
+fn the_centroid_slots_hold_the_observers_voronoi_centroid_in_the_shape() {
+    let mut with = Assembly::new(
+        AssemblySpec {
+            centroid_obs: true,
+            ..spec(0.5)
+        },
+        &common::root().join("tests/data/x.toml"),
+        3,
+        2.0,
+    )
+    .unwrap();
+    let mut without = square(0.5, 3);
+    let l = with.layout("robot");
+    assert_eq!((l.len(), with.obs_len()), (194, 194));
+    assert_eq!(l.index("centroid.dx"), Some(192));
+    // the square's cells centred at -0.45 ... 0.45; robot 0 at the centre, a neighbour 0.2 m east and
+    // one 0.9 m east (beyond 2 r_sense = 0.8 m, so it takes none of robot 0's cells)
+    let s = Scene::new(&[[0.05, 0.05], [0.25, 0.05], [0.95, 0.05]]);
+    let o = observe(&mut with, &s, 0);
+    assert_eq!(
+        &o[..192],
+        &observe(&mut without, &s, 0)[..],
+        "the paper's part unchanged"
+    );
+    // brute force: the cells within r_sense of robot 0 no nearer to robot 1, their mean minus p
+    let p = s.p[0];
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let mut own = Vec::new();
+    for i in 0..10 {
+        for j in 0..10 {
+            let g = [-0.45 + 0.1 * i as f64, -0.45 + 0.1 * j as f64];
+            if dist(g, p) <= 0.4 && dist(g, s.p[1]) >= dist(g, p) {
+                own.push(g);
+            }
+        }
+    }
+    let n = own.len() as f64;
+    let c = [
+        own.iter().map(|g| g[0]).sum::<f64>() / n - p[0],
+        own.iter().map(|g| g[1]).sum::<f64>() / n - p[1],
+    ];
+    assert!(
+        (o[192] as f64 - c[0]).abs() < 1e-6 && (o[193] as f64 - c[1]).abs() < 1e-6,
+        "{:?} against {c:?}",
+        &o[192..]
+    );
+    // the neighbour to the east pushes the centroid west
+    assert!(c[0] < -0.05, "{c:?}");
+    // the task's own function, which the Lloyd term of the mean-shift rule uses, agrees
+    let t = with.voronoi_centroid(p, &[s.p[1], s.p[2]]).unwrap();
+    assert!((t[0] - p[0] - c[0]).abs() < 1e-12 && (t[1] - p[1] - c[1]).abs() < 1e-12);
+    // outside the shape and beyond r_sense of every cell: zero
+    let far = Scene::new(&[[1.5, 1.5]]);
+    assert_eq!(&observe(&mut with, &far, 0)[192..], &[0.0, 0.0]);
 }
 
 #[test]

@@ -144,8 +144,9 @@ impl MeanShift {
         v
     }
 
-    /// The centroid of the shape's cell centres within `r_sense` of `p` that are no nearer to another
-    /// robot of `team` (the robot at `p` itself skipped by distance); `None` when there is none.
+    /// The centroid of `p`'s Voronoi cell in the shape, cut at `r_sense`, among the robots `team` (the
+    /// robot at `p` itself skipped by distance): [`crate::task::assembly::Assembly::voronoi_centroid`] over
+    /// the robots within `2 r_sense`.
     pub fn voronoi_centroid(
         &mut self,
         task: &crate::task::assembly::Assembly,
@@ -153,28 +154,12 @@ impl MeanShift {
         team: &[[f64; 2]],
     ) -> Option<[f64; 2]> {
         let r = task.spec.r_sense;
-        // a cell within r of p is nearer to a robot than to p only if that robot is within 2 r of p
         self.near.clear();
         self.near.extend(team.iter().copied().filter(|q| {
             let d = (q[0] - p[0]).hypot(q[1] - p[1]);
             d > 1e-9 && d < 2.0 * r
         }));
-        let shape = task.shape();
-        let near = &self.near;
-        let (mut c, mut n) = ([0.0; 2], 0usize);
-        shape.for_each_cell_within(p, r, |k, d| {
-            let g = shape.cells()[k];
-            let d2 = d * d;
-            if near
-                .iter()
-                .all(|q| (q[0] - g[0]) * (q[0] - g[0]) + (q[1] - g[1]) * (q[1] - g[1]) >= d2)
-            {
-                c[0] += g[0];
-                c[1] += g[1];
-                n += 1;
-            }
-        });
-        (n > 0).then(|| [c[0] / n as f64, c[1] / n as f64])
+        task.voronoi_centroid(p, &self.near)
     }
 }
 

@@ -6,7 +6,7 @@
 //! *occupied* when some robot (the observer included) is within `occupancy_factor * r_avoid` (default
 //! `r_avoid / 2`) of its centre.
 //!
-//! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default): own position and velocity; the
+//! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default, 2 more with `centroid_obs`): own position and velocity; the
 //! `n_neighbours` nearest robots within `r_sense` (relative position and relative velocity, world frame);
 //! the target cell (the nearest cell centre) as relative position and relative velocity (`-v`), both zero
 //! when inside; the unoccupied cells within `r_sense`, nearest first, evenly subsampled to `n_cells` when
@@ -166,6 +166,13 @@ pub struct AssemblySpec {
     /// the shield had to correct. 0 (the default): none. Needs `shield_range > 0`.
     #[serde(default)]
     pub shield_cost: f64,
+    /// Append to the observation the position, relative to the observer, of the centroid of its Voronoi
+    /// cell in the shape: the shape's cell centres within `r_sense`, occupied or not, that no robot of its
+    /// team within `2 r_sense` is nearer to (group `centroid`, 2 values, zero when there is none). It is
+    /// what the Lloyd term of the mean-shift rule steers by ([`Assembly::voronoi_centroid`]). False (the
+    /// default): the paper's observation.
+    #[serde(default)]
+    pub centroid_obs: bool,
 }
 
 fn default_reflex_range() -> f64 {
@@ -436,6 +443,9 @@ impl Assembly {
                 "unoccupied cell positions",
             );
         }
+        if self.spec.centroid_obs {
+            l.push("centroid", &["dx", "dy"], "Voronoi centroid position");
+        }
         l.encode("relative_position", "world frame");
         l.encode(
             "relative_velocity",
@@ -450,13 +460,49 @@ impl Assembly {
             .as_str(),
         );
         l.encode("cells", format!("unoccupied cells within {} m, nearest first, evenly subsampled to {}; occupancy within {} r_avoid", self.spec.r_sense, self.spec.n_cells, self.spec.occupancy_factor).as_str());
+        if self.spec.centroid_obs {
+            l.encode(
+                "centroid",
+                format!(
+                    "centroid of the shape's cells within {} m that no robot of the team within {} m is nearer to; zero when none",
+                    self.spec.r_sense,
+                    2.0 * self.spec.r_sense
+                )
+                .as_str(),
+            );
+        }
         l.encode("padding", "zeros");
         l
     }
 
     /// Observation length.
     pub fn obs_len(&self) -> usize {
-        8 + 4 * self.spec.n_neighbours + 2 * self.spec.n_cells
+        8 + 4 * self.spec.n_neighbours
+            + 2 * self.spec.n_cells
+            + 2 * usize::from(self.spec.centroid_obs)
+    }
+
+    /// The centroid of the shape's cell centres within `r_sense` of `p` that none of the robots at `others`
+    /// (positions, the robot at `p` left out) is nearer to: `p`'s Voronoi cell in the shape, cut at
+    /// `r_sense`. Only robots within `2 r_sense` of `p` can take such a cell, so `others` may be just those.
+    /// `None` when no cell is left.
+    pub fn voronoi_centroid(&self, p: [f64; 2], others: &[[f64; 2]]) -> Option<[f64; 2]> {
+        let (mut c, mut n) = ([0.0; 2], 0usize);
+        let cells = self.shape.cells();
+        self.shape
+            .for_each_cell_within(p, self.spec.r_sense, |k, d| {
+                let g = cells[k];
+                let d2 = d * d;
+                if others
+                    .iter()
+                    .all(|q| (q[0] - g[0]) * (q[0] - g[0]) + (q[1] - g[1]) * (q[1] - g[1]) >= d2)
+                {
+                    c[0] += g[0];
+                    c[1] += g[1];
+                    n += 1;
+                }
+            });
+        (n > 0).then(|| [c[0] / n as f64, c[1] / n as f64])
     }
 
     /// Unoccupied cells within `r_sense` of `o` (the observer occupies cells as a real robot there would),
@@ -549,6 +595,28 @@ impl Assembly {
             let g = self.shape.cells()[scratch.cells[idx].1];
             out[at + 2 * k] = (g[0] - o.pos[0]) as f32;
             out[at + 2 * k + 1] = (g[1] - o.pos[1]) as f32;
+        }
+        if self.spec.centroid_obs {
+            view.nearest(
+                o.pos,
+                Some(o.team),
+                o.exclude,
+                usize::MAX,
+                2.0 * self.spec.r_sense,
+                &mut scratch.neighbours,
+            );
+            scratch.others.clear();
+            scratch.others.extend(
+                scratch
+                    .neighbours
+                    .iter()
+                    .map(|nb| [o.pos[0] + nb.delta[0], o.pos[1] + nb.delta[1]]),
+            );
+            if let Some(c) = self.voronoi_centroid(o.pos, &scratch.others) {
+                let at = at + 2 * n;
+                out[at] = (c[0] - o.pos[0]) as f32;
+                out[at + 1] = (c[1] - o.pos[1]) as f32;
+            }
         }
     }
 
@@ -936,4 +1004,6 @@ pub struct Scratch {
     pub neighbours: Vec<Neighbour>,
     /// Free cells in range.
     pub cells: Vec<(f64, usize)>,
+    /// Positions of the robots that may share the observer's Voronoi cell.
+    pub others: Vec<[f64; 2]>,
 }
