@@ -6,9 +6,9 @@
 //! *occupied* when some robot (the observer included) is within `occupancy_factor * r_avoid` (default
 //! `r_avoid / 2`) of its centre.
 //!
-//! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default, 2 more with `centroid_obs`): own position and velocity; the
-//! `n_neighbours` nearest robots within `r_sense` (relative position and relative velocity, world frame);
-//! the target cell (the nearest cell centre) as relative position and relative velocity (`-v`), both zero
+//! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default; 2 more, the Voronoi centroid, with
+//! `centroid_obs`): own position and velocity; the `n_neighbours` nearest robots within `r_sense`
+//! (relative position and relative velocity, world frame); the target cell (the nearest cell centre) as relative position and relative velocity (`-v`), both zero
 //! when inside; the unoccupied cells within `r_sense`, nearest first, evenly subsampled to `n_cells` when
 //! there are more (relative positions); zero padding.
 //!
