@@ -8,9 +8,10 @@
 //!
 //! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default; 2 more, the Voronoi centroid, with
 //! `centroid_obs`): own position and velocity; the `n_neighbours` nearest robots within `r_sense`
-//! (relative position and relative velocity, world frame); the target cell (the nearest cell centre) as relative position and relative velocity (`-v`), both zero
-//! when inside; the unoccupied cells within `r_sense`, nearest first, evenly subsampled to `n_cells` when
-//! there are more (relative positions); zero padding.
+//! (relative position and relative velocity, world frame); the target cell (the nearest cell centre) as
+//! relative position and relative velocity (`-v`), both zero when inside; the unoccupied cells within
+//! `r_sense`, nearest first, evenly subsampled to `n_cells` when there are more (relative positions); zero
+//! padding.
 //!
 //! Reward 1 iff (1) inside, (2) none of the `n_neighbours` nearest robots is closer than `r_avoid`, (3) the
 //! mean-shift condition `|sum rho_k (g_k - p) / sum rho_k| <= delta` over the unoccupied cells `g_k` within
