@@ -14,9 +14,8 @@ use std::time::{Duration, Instant};
 /// Nanoseconds per agent-step of each controller (`zero`, `random`, and with default parameters `vicsek`,
 /// `reynolds`, `couzin`, or in an assembly world `meanshift`, `meanshift+lloyd` (the Lloyd term on, gain 2)
 /// and `capt`) on `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no
-/// observations) as the last entry. `capt` plans at the
-/// first step of each episode (packing search and assignment), so its figure is that plan spread over the
-/// episode's steps plus the tracking.
+/// observations) as the last entry. `capt` plans at the first step of each episode (packing search and
+/// assignment), so its figure is that plan spread over the episode's steps plus the tracking.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
     let assembly = matches!(world.spec.task, Some(crate::task::TaskSpec::Assembly(_)));
     let names: &[&str] = if assembly {
