@@ -33,6 +33,10 @@ const WORLDS: [(&str, &str); 10] = [
     ("pursuit_walled", "pursuit_walled.toml"),
 ];
 
+/// Directories evaluated with `--set` overrides of that world (their README's): models that see more than
+/// the paper's observation.
+const SETS: [(&str, &[&str]); 1] = [("assembly/lloyd/clone_centroid", &["task.centroid_obs=true"])];
+
 #[test]
 fn every_committed_model_loads_into_the_world_it_is_evaluated_in() {
     let root = common::root();
@@ -54,7 +58,14 @@ fn every_committed_model_loads_into_the_world_it_is_evaluated_in() {
             .find(|(n, _)| *n == top)
             .unwrap_or_else(|| panic!("{}: add its world to WORLDS", d.display()));
         let model = Model::load(d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
-        let mut env = Env::new(&common::shipped(world), 1).unwrap();
+        let rel = d.strip_prefix(&models).unwrap();
+        let sets: Vec<String> = SETS
+            .iter()
+            .find(|(n, _)| rel == std::path::Path::new(n))
+            .map(|(_, s)| s.iter().map(|v| v.to_string()).collect())
+            .unwrap_or_default();
+        let w = swarmlens::world::World::load_with(root.join("worlds").join(world), &sets).unwrap();
+        let mut env = Env::new(&w, 1).unwrap();
         let mut teams = 0;
         for t in 0..env.team_names().len() {
             if model.team(&env.team_names()[t]).is_none() {
