@@ -1,6 +1,6 @@
-//! How much of a target shape the robots can cover while no two of them are closer than r_avoid: the
-//! ceiling of the assembly coverage metric for a swarm that never has a reward collision
-//! ([`swarmlens::task::packing`]).
+//! How much of a target shape the robots can cover while no two of them are closer than r_avoid: a
+//! placement found by search, so a lower bound on the ceiling of the assembly coverage metric for a swarm
+//! that never has a reward collision ([`swarmlens::task::packing`]).
 //!
 //! `cargo run --release --example packing_bound [-- WORLD.toml ...]` (default: the star, the letter B and
 //! the hexagon worlds) prints, per world, the coverage of the best hexagonal lattice of spacing r_avoid and
