@@ -174,6 +174,41 @@ fn a_cell_is_occupied_within_half_r_avoid_of_its_centre() {
 }
 
 #[test]
+fn the_area_coverage_does_not_depend_on_where_a_robot_sits_on_the_cell_grid() {
+    // occupancy radius 0.12 m, 1.2 cells: a disc on a cell centre reaches 5 centres, on a corner 4
+    let a = square(0.6, 1);
+    let disc = std::f64::consts::PI * 0.12 * 0.12; // m^2, of the shape's 1 m^2
+    let mut a2 = square(0.6, 1);
+    for (p, centres) in [
+        ([0.05, 0.05], 5.0),
+        ([0.0, 0.0], 4.0),
+        ([0.03, 0.01], f64::NAN),
+    ] {
+        a2.update_occupancy(&[p]);
+        let cov = a2.occupied().iter().filter(|&&o| o).count() as f64 / 100.0;
+        if centres.is_finite() {
+            assert_eq!(cov, centres / 100.0, "robot at {p:?}");
+        }
+        let area = a.area_coverage(&[p]);
+        assert!(
+            (area - disc).abs() < 0.02 * disc,
+            "robot at {p:?}: {area} vs {disc}"
+        );
+    }
+    // two robots on one spot cover it once; a disc half over the edge counts its inside half; far away, 0
+    let area = a.area_coverage(&[[0.05, 0.05], [0.05, 0.05]]);
+    assert!((area - disc).abs() < 0.02 * disc, "{area}");
+    let half = a.area_coverage(&[[0.5, 0.0]]);
+    assert!((half - disc / 2.0).abs() < 0.02 * disc, "{half}");
+    assert_eq!(a.area_coverage(&[[1.5, 1.5]]), 0.0);
+    // robots on a lattice finer than the radius cover everything
+    let grid: Vec<[f64; 2]> = (0..10)
+        .flat_map(|i| (0..10).map(move |j| [-0.45 + 0.1 * i as f64, -0.45 + 0.1 * j as f64]))
+        .collect();
+    assert_eq!(a.area_coverage(&grid), 1.0);
+}
+
+#[test]
 fn observation_slots_hold_what_their_names_say() {
     let mut a = square(0.5, 3);
     let l = a.layout("robot");

@@ -209,14 +209,21 @@ fn default_occ() -> f64 {
     0.5
 }
 
-/// Names of the assembly metrics, in column order.
-pub const METRICS: [&str; 5] = [
+/// Names of the assembly metrics, in column order: the fraction of the shape's cells occupied (the
+/// paper's coverage), the fraction of robots inside, the pairs closer than r_avoid, Rapier's contact pairs,
+/// the variance over robots of their discrete Voronoi areas (m^4), and the fraction of the cells' area
+/// within the occupancy radius of a robot ([`Assembly::area_coverage`]).
+pub const METRICS: [&str; 6] = [
     "coverage",
     "inside",
     "reward_collisions",
     "contacts",
     "uniformity",
+    "area_coverage",
 ];
+
+/// Sub-samples per side of a cell that [`Assembly::area_coverage`] tests where a disc's edge crosses it.
+pub const AREA_SUBSAMPLES: usize = 8;
 
 /// The assembly task of one environment: its shapes, the current placement and occupancy.
 #[derive(Debug, Clone)]
@@ -424,6 +431,63 @@ impl Assembly {
         });
         let l = self.shape.l_cell();
         own as f64 / (std::f64::consts::PI * r * r / (l * l))
+    }
+
+    /// The fraction of the area of the shape's cells (their union of squares) that lies within the
+    /// occupancy radius of some robot at `positions`: the coverage with the cell grid taken out.
+    ///
+    /// The paper's coverage counts cell centres, so a robot's count depends on where it sits on the grid:
+    /// a disc of radius 2.2 cells covers 13 centres when centred on one and 16 when centred on a corner.
+    /// This measure counts area instead. A cell wholly within the radius of one robot counts whole, a cell
+    /// that no disc reaches counts nothing, and a cell a disc's edge crosses counts the share of its
+    /// [`AREA_SUBSAMPLES`]^2 sub-cell centres within the radius of a robot. The error per crossed cell is
+    /// about one sub-cell.
+    pub fn area_coverage(&self, positions: &[[f64; 2]]) -> f64 {
+        let cells = self.shape.cells();
+        if cells.is_empty() {
+            return 0.0;
+        }
+        let r = self.occupancy_radius();
+        let l = self.shape.l_cell();
+        let half_diag = l * std::f64::consts::FRAC_1_SQRT_2;
+        // (cell, robot) for every cell a disc reaches; a cell wholly inside one disc is marked full
+        let mut full = vec![false; cells.len()];
+        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        for (k, p) in positions.iter().enumerate() {
+            self.shape.for_each_cell_within(*p, r + half_diag, |c, d| {
+                if d + half_diag <= r {
+                    full[c] = true;
+                } else {
+                    pairs.push((c, k));
+                }
+            });
+        }
+        pairs.sort_unstable();
+        let m = AREA_SUBSAMPLES;
+        let r2 = r * r;
+        let mut area = full.iter().filter(|&&f| f).count() as f64;
+        for group in pairs.chunk_by(|a, b| a.0 == b.0) {
+            let c = group[0].0;
+            if full[c] {
+                continue;
+            }
+            let g = cells[c];
+            let mut hit = 0usize;
+            for i in 0..m {
+                for j in 0..m {
+                    let x = g[0] + ((i as f64 + 0.5) / m as f64 - 0.5) * l;
+                    let y = g[1] + ((j as f64 + 0.5) / m as f64 - 0.5) * l;
+                    if group.iter().any(|&(_, k)| {
+                        let q = positions[k];
+                        (q[0] - x).powi(2) + (q[1] - y).powi(2) <= r2
+                    }) {
+                        hit += 1;
+                    }
+                }
+            }
+            area += hit as f64 / (m * m) as f64;
+        }
+        area / cells.len() as f64
     }
 
     /// The observation layout.
@@ -983,7 +1047,15 @@ impl Assembly {
         }
         let mean = area.iter().sum::<f64>() / n.max(1) as f64;
         let var = area.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n.max(1) as f64;
-        out.extend_from_slice(&[cov, inside, close as f64, contacts.pairs.len() as f64, var]);
+        let area_cov = self.area_coverage(view.positions);
+        out.extend_from_slice(&[
+            cov,
+            inside,
+            close as f64,
+            contacts.pairs.len() as f64,
+            var,
+            area_cov,
+        ]);
     }
 }
 
