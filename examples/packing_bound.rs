@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release --example packing_bound [-- WORLD.toml ...]` (default: the star, the letter B and
 //! the hexagon worlds) prints, per world, the coverage of the best hexagonal lattice of spacing r_avoid and
-//! of the placement improved by random moves, and how many robots are inside; then the coverage of random
+//! of the placement improved by random moves, how many robots are inside and the placement's area coverage;
+//! then the same search maximising the area coverage (the cell grid taken out); then the coverage of random
 //! sequential drops at the same spacing (no order), the mean over 20 seeds with its 95% interval.
 use swarmlens::task::{packing, Env, Task};
 
@@ -41,9 +42,16 @@ fn main() -> std::process::ExitCode {
                 .filter(|q| a.shape().is_inside(**q))
                 .count();
             println!(
-                "{w}: {n} robots, {} cells, r_avoid {r} m, occupancy radius {} m: best hexagonal lattice covers {lattice:.3}, improved placement {improved:.3} ({inside} robots inside), no pair closer than r_avoid",
+                "{w}: {n} robots, {} cells, r_avoid {r} m, occupancy radius {} m: best hexagonal lattice covers {lattice:.3}, improved placement {improved:.3} ({inside} robots inside; area coverage {:.3}), no pair closer than r_avoid",
                 a.shape().len(),
-                a.occupancy_radius()
+                a.occupancy_radius(),
+                p.area_coverage
+            );
+            // the same search for the covered area: the ceiling with the cell grid taken out
+            let q = packing::spaced_cover_for(a, n, r, 200_000, 1, packing::Objective::Area);
+            println!(
+                "{w}: searched for area instead: best hexagonal lattice covers {:.3} of the area, improved placement {:.3}",
+                q.lattice_coverage, q.coverage
             );
             // the disordered counterpart: random sequential drops at r_avoid, 20 seeds
             let drops: Vec<_> = (1..=20)

@@ -66,3 +66,29 @@ fn random_sequential_drops_keep_r_avoid_and_cover_less_than_the_lattice() {
     // capped at n
     assert_eq!(packing::random_sequential(a, 5, 5000, 1).positions.len(), 5);
 }
+
+#[test]
+fn a_search_for_area_covers_more_area_and_fewer_cell_centres_than_the_search_for_cells() {
+    let env = star();
+    let a = task(&env);
+    let cells = packing::spaced_cover(a, 30, 20_000, 3);
+    let area = packing::spaced_cover_for(a, 30, a.r_avoid(), 20_000, 3, packing::Objective::Area);
+    assert_eq!(area.positions.len(), 30);
+    assert_spaced(&area.positions, a.r_avoid());
+    // its coverage is the task's area coverage of those positions, and it keeps its lattice's
+    assert_eq!(area.coverage, a.area_coverage(&area.positions));
+    assert!(area.coverage >= area.lattice_coverage - 1e-12);
+    assert_eq!(cells.area_coverage, a.area_coverage(&cells.positions));
+    // each search wins on its own measure: part of the cell search's lead is where the discs sit on the grid
+    assert!(
+        area.coverage > cells.area_coverage,
+        "{} vs {}",
+        area.coverage,
+        cells.area_coverage
+    );
+    assert!(occupancy(a, &area.positions) < cells.coverage);
+    assert_eq!(
+        packing::spaced_cover_for(a, 30, a.r_avoid(), 20_000, 3, packing::Objective::Area),
+        area
+    );
+}

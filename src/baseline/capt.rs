@@ -7,8 +7,9 @@
 //! whole shape and every robot's position, which no robot of the task senses. At the first step of an
 //! episode (and whenever the shape or the swarm's size changes) it
 //! - places one goal per robot on the shape with no two goals closer than `spacing * r_avoid`
-//!   ([`packing::spaced_cover_at`]: the best hexagonal lattice, then `iters` coverage-keeping random moves),
-//!   so that a swarm at its goals covers what the packing covers;
+//!   ([`packing::spaced_cover_for`]: the best hexagonal lattice, then `iters` coverage-keeping random moves,
+//!   for the paper's coverage or, with `objective = "area"`, for the area coverage), so that a swarm at its
+//!   goals covers what the packing covers;
 //! - assigns the robots to the goals by the minimum sum of squared distances (the Hungarian algorithm on
 //!   squared distances in whole square micrometres), the assignment under which CAPT's straight paths keep
 //!   robots apart;
@@ -46,6 +47,9 @@ pub struct CaptParams {
     pub iters: usize,
     /// Seed of the packing search's random moves. Default 1.
     pub seed: u64,
+    /// What the goals' packing search maximises: `"cells"` (default, the paper's coverage) or `"area"`
+    /// ([`packing::Objective`]; the cell grid taken out).
+    pub objective: packing::Objective,
 }
 
 impl Default for CaptParams {
@@ -56,6 +60,7 @@ impl Default for CaptParams {
             gain: 2.0,
             iters: 20_000,
             seed: 1,
+            objective: packing::Objective::Cells,
         }
     }
 }
@@ -116,12 +121,13 @@ impl Capt {
     /// The plan for robots at `start` on `task`'s shape, moving at `v` m/s, made at step `step0`.
     pub fn make_plan(&self, task: &Assembly, start: &[[f64; 2]], v: f64, step0: u64) -> Plan {
         let n = start.len();
-        let p = packing::spaced_cover_at(
+        let p = packing::spaced_cover_for(
             task,
             n,
             self.params.spacing * task.r_avoid(),
             self.params.iters,
             self.params.seed,
+            self.params.objective,
         );
         let goals = p.positions;
         let mut goal = vec![None; n];

@@ -6,12 +6,31 @@
 //! r_avoid apart and never lower the coverage. The placement exists, so its coverage is a lower bound on
 //! the ceiling. `cargo run --release --example packing_bound` prints it for the shipped shapes.
 //!
+//! The paper's coverage counts cell centres, so part of what such a search finds is where the discs sit on
+//! the grid: a disc covers more centres on a cell corner than on a centre. [`spaced_cover_for`] with
+//! [`Objective::Area`] maximises the covered area instead ([`Assembly::area_coverage`]): a lower bound on
+//! the ceiling of the coverage with the grid taken out.
+//!
 //! [`random_sequential`] is the disordered counterpart: robots dropped one by one at uniform random points
 //! of the shape, each at least r_avoid from those already there (random sequential adsorption), until all
 //! are placed or no free point is found. It shows how much of the ceiling a swarm reaches that spaces itself
 //! correctly but without the order of a lattice.
 use crate::task::assembly::Assembly;
 use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// What a placement search maximises.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The fraction of cells whose centre lies within the occupancy radius of a robot (the paper's
+    /// coverage).
+    #[default]
+    Cells,
+    /// The fraction of the cells' area within the occupancy radius of a robot
+    /// ([`Assembly::area_coverage`]).
+    Area,
+}
 
 /// A placement of robots with no pair closer than r_avoid.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +41,10 @@ pub struct Packing {
     pub lattice_coverage: f64,
     /// The fraction covered after the random moves (at least `lattice_coverage`).
     pub coverage: f64,
+    /// The search's objective: what `lattice_coverage` and `coverage` measure.
+    pub objective: Objective,
+    /// The area coverage of `positions` ([`Assembly::area_coverage`]), whatever the objective.
+    pub area_coverage: f64,
 }
 
 /// A disordered placement with no pair closer than r_avoid ([`random_sequential`]).
@@ -76,12 +99,31 @@ pub fn spaced_cover(a: &Assembly, n: usize, iters: usize, seed: u64) -> Packing 
 /// [`spaced_cover`] with the smallest spacing `r` (m) in place of r_avoid: a placement for robots that
 /// must stay wider apart, such as a swarm under the safety shield.
 pub fn spaced_cover_at(a: &Assembly, n: usize, r: f64, iters: usize, seed: u64) -> Packing {
-    let (lattice_coverage, mut positions) = best_lattice(a, n, r);
-    let coverage = improve(a, &mut positions, r, iters, seed);
+    spaced_cover_for(a, n, r, iters, seed, Objective::Cells)
+}
+
+/// [`spaced_cover_at`] maximising `objective`. With [`Objective::Area`] the lattice points are ranked by
+/// the area of their disc inside the shape and a random move is kept when the area coverage does not drop.
+pub fn spaced_cover_for(
+    a: &Assembly,
+    n: usize,
+    r: f64,
+    iters: usize,
+    seed: u64,
+    objective: Objective,
+) -> Packing {
+    let (lattice_coverage, mut positions) = best_lattice(a, n, r, objective);
+    let coverage = match objective {
+        Objective::Cells => improve(a, &mut positions, r, iters, seed),
+        Objective::Area => improve_area(a, &mut positions, r, iters, seed),
+    };
+    let area_coverage = a.area_coverage(&positions);
     Packing {
         positions,
         lattice_coverage,
         coverage,
+        objective,
+        area_coverage,
     }
 }
 
@@ -104,7 +146,7 @@ fn covered(a: &Assembly, p: [f64; 2]) -> Vec<usize> {
 }
 
 /// The best greedy placement of `n` robots on hexagonal lattices of spacing `r`.
-fn best_lattice(a: &Assembly, n: usize, r: f64) -> (f64, Vec<[f64; 2]>) {
+fn best_lattice(a: &Assembly, n: usize, r: f64, objective: Objective) -> (f64, Vec<[f64; 2]>) {
     let cells = a.shape().cells();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for c in cells {
@@ -142,6 +184,21 @@ fn best_lattice(a: &Assembly, n: usize, r: f64) -> (f64, Vec<[f64; 2]>) {
                             where_.push(p);
                         }
                     }
+                }
+                if objective == Objective::Area {
+                    // each point's disc area inside the shape; the best n of them
+                    let mut w: Vec<(f64, usize)> = where_
+                        .iter()
+                        .enumerate()
+                        .map(|(k, p)| (a.area_coverage(&[*p]), k))
+                        .collect();
+                    w.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+                    let pos: Vec<[f64; 2]> = w.iter().take(n).map(|&(_, k)| where_[k]).collect();
+                    let cov = a.area_coverage(&pos);
+                    if cov > best.0 {
+                        best = (cov, pos);
+                    }
+                    continue;
                 }
                 let mut taken = vec![false; cells.len()];
                 let mut used = vec![false; points.len()];
@@ -219,4 +276,47 @@ fn improve(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) 
         }
     }
     cov as f64 / n_cells
+}
+
+/// [`improve`] for the area coverage. Discs at least twice the occupancy radius apart cannot overlap, so
+/// then a move changes only the moved robot's share; closer spacings recompute the whole coverage.
+fn improve_area(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) -> f64 {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let apart_discs = r >= 2.0 * a.occupancy_radius();
+    let mut own: Vec<f64> = pos.iter().map(|p| a.area_coverage(&[*p])).collect();
+    let mut cov = a.area_coverage(pos);
+    for it in 0..iters {
+        let k = rng.random_range(0..pos.len());
+        let step = 0.03 * (1.0 - it as f64 / iters as f64) + 0.002;
+        let q = [
+            pos[k][0] + rng.random_range(-step..=step),
+            pos[k][1] + rng.random_range(-step..=step),
+        ];
+        let apart = pos
+            .iter()
+            .enumerate()
+            .all(|(j, p)| j == k || (p[0] - q[0]).hypot(p[1] - q[1]) >= r);
+        if !apart {
+            continue;
+        }
+        if apart_discs {
+            let w = a.area_coverage(&[q]);
+            if w >= own[k] {
+                cov += w - own[k];
+                own[k] = w;
+                pos[k] = q;
+            }
+        } else {
+            let old = pos[k];
+            pos[k] = q;
+            let now = a.area_coverage(pos);
+            if now >= cov {
+                cov = now;
+            } else {
+                pos[k] = old;
+            }
+        }
+    }
+    // the sum of shares drifts by rounding; report the coverage itself
+    a.area_coverage(pos)
 }
