@@ -110,6 +110,45 @@ fn capt_is_deterministic_replans_each_episode_and_its_actions_stay_in_the_force_
 }
 
 #[test]
+fn capt_goals_searched_for_area_cover_more_area_than_goals_searched_for_cells() {
+    let world = star(false);
+    let env = Env::new(&world, 1000).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("the star world is an assembly world")
+    };
+    let start: Vec<[f64; 2]> = env.sim().positions().to_vec();
+    let cfg = BaselineConfig::from_toml("[capt]\nobjective = \"area\"\n", common::p("area.toml"))
+        .unwrap();
+    let goals = |params: CaptParams| -> (Vec<[f64; 2]>, f64) {
+        let plan = Capt::new(params).make_plan(task, &start, 0.5, 0);
+        let g = plan.goal.iter().map(|g| g.expect("a goal each")).collect();
+        (g, plan.goal_coverage)
+    };
+    let (cells, cells_cov) = goals(CaptParams::default());
+    let (area, area_cov) = goals(cfg.capt);
+    // each plan reports its own objective, and each wins on it
+    assert_eq!(area_cov, task.area_coverage(&area));
+    assert!(area_cov > task.area_coverage(&cells), "{area_cov}");
+    let mut t = task.clone();
+    t.update_occupancy(&area);
+    let area_cells = t.occupied().iter().filter(|&&o| o).count() as f64 / t.occupied().len() as f64;
+    assert!(area_cells < cells_cov, "{area_cells} vs {cells_cov}");
+    // the goals keep their spacing
+    let r = 1.02 * task.r_avoid();
+    for i in 0..area.len() {
+        for j in 0..i {
+            let d = (area[i][0] - area[j][0]).hypot(area[i][1] - area[j][1]);
+            assert!(d >= r * (1.0 - 1e-9), "goals {i} and {j} are {d} m apart");
+        }
+    }
+    // an unknown objective is refused, naming it
+    let e = BaselineConfig::from_toml("[capt]\nobjective = \"volume\"\n", common::p("bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bad.toml") && e.contains("volume"), "{e}");
+}
+
+#[test]
 fn capt_errors_are_clear() {
     // a pursuit world has no shape to assemble
     let world = common::shipped("pursuit_open.toml");

@@ -88,7 +88,8 @@ pub struct Plan {
     pub t_f: f64,
     /// The step the plan was made at.
     pub step0: u64,
-    /// The fraction of the shape's cells the goals cover (the packing's coverage).
+    /// What the goals cover by the packing's objective: the fraction of the shape's cells (`cells`) or of
+    /// their area (`area`).
     pub goal_coverage: f64,
     /// The shape it was made for (its number of cells and first cell).
     key: (usize, [f64; 2]),
