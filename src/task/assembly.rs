@@ -222,7 +222,8 @@ pub const METRICS: [&str; 6] = [
     "area_coverage",
 ];
 
-/// Sub-samples per side of a cell that [`Assembly::area_coverage`] tests where a disc's edge crosses it.
+/// Sub-samples per side of a cell that [`Assembly::area_coverage`] tests where a disc's edge crosses it
+/// (one bit per sub-cell in a byte per row, so 8).
 pub const AREA_SUBSAMPLES: usize = 8;
 
 /// The assembly task of one environment: its shapes, the current placement and occupancy.
@@ -443,49 +444,55 @@ impl Assembly {
     /// [`AREA_SUBSAMPLES`]^2 sub-cell centres within the radius of a robot. The error per crossed cell is
     /// about one sub-cell.
     pub fn area_coverage(&self, positions: &[[f64; 2]]) -> f64 {
+        const M: usize = AREA_SUBSAMPLES;
         let cells = self.shape.cells();
         if cells.is_empty() {
             return 0.0;
         }
         let r = self.occupancy_radius();
+        let r2 = r * r;
         let l = self.shape.l_cell();
         let half_diag = l * std::f64::consts::FRAC_1_SQRT_2;
-        // (cell, robot) for every cell a disc reaches; a cell wholly inside one disc is marked full
+        // per cell: wholly inside some disc, or one bit per sub-cell centre within reach of a robot (a byte
+        // per row of sub-cells)
         let mut full = vec![false; cells.len()];
-        let mut pairs: Vec<(usize, usize)> = Vec::new();
-        for (k, p) in positions.iter().enumerate() {
-            self.shape.for_each_cell_within(*p, r + half_diag, |c, d| {
+        let mut bits = vec![0u8; cells.len() * M];
+        // column of the sub-cell centre at x in a cell centred at gx: x_i = gx + ((i + 0.5) / M - 0.5) l
+        let col = |x: f64, gx: f64| ((x - gx) / l + 0.5) * M as f64 - 0.5;
+        for q in positions {
+            self.shape.for_each_cell_within(*q, r + half_diag, |c, d| {
                 if d + half_diag <= r {
                     full[c] = true;
-                } else {
-                    pairs.push((c, k));
+                    return;
+                }
+                let g = cells[c];
+                for (j, row) in bits[c * M..(c + 1) * M].iter_mut().enumerate() {
+                    let y = g[1] + ((j as f64 + 0.5) / M as f64 - 0.5) * l;
+                    let dy2 = (q[1] - y).powi(2);
+                    if dy2 > r2 {
+                        continue;
+                    }
+                    let w = (r2 - dy2).sqrt();
+                    let lo = col(q[0] - w, g[0]).ceil().max(0.0);
+                    let hi = col(q[0] + w, g[0]).floor().min(M as f64 - 1.0);
+                    if lo <= hi {
+                        let (lo, hi) = (lo as u32, hi as u32);
+                        *row |= ((u16::MAX >> (15 - hi)) & !((1u16 << lo) - 1)) as u8;
+                    }
                 }
             });
         }
-        pairs.sort_unstable();
-        let m = AREA_SUBSAMPLES;
-        let r2 = r * r;
-        let mut area = full.iter().filter(|&&f| f).count() as f64;
-        for group in pairs.chunk_by(|a, b| a.0 == b.0) {
-            let c = group[0].0;
-            if full[c] {
-                continue;
-            }
-            let g = cells[c];
-            let mut hit = 0usize;
-            for i in 0..m {
-                for j in 0..m {
-                    let x = g[0] + ((i as f64 + 0.5) / m as f64 - 0.5) * l;
-                    let y = g[1] + ((j as f64 + 0.5) / m as f64 - 0.5) * l;
-                    if group.iter().any(|&(_, k)| {
-                        let q = positions[k];
-                        (q[0] - x).powi(2) + (q[1] - y).powi(2) <= r2
-                    }) {
-                        hit += 1;
-                    }
-                }
-            }
-            area += hit as f64 / (m * m) as f64;
+        let mut area = 0.0;
+        for (c, &f) in full.iter().enumerate() {
+            area += if f {
+                1.0
+            } else {
+                let hit: u32 = bits[c * M..(c + 1) * M]
+                    .iter()
+                    .map(|b| b.count_ones())
+                    .sum();
+                hit as f64 / (M * M) as f64
+            };
         }
         area / cells.len() as f64
     }
