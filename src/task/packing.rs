@@ -228,6 +228,27 @@ fn best_lattice(a: &Assembly, n: usize, r: f64, objective: Objective) -> (f64, V
     best
 }
 
+/// Move `it` of `iters` of the searches: a random robot `k` and a point `q` up to a shrinking step away,
+/// `None` when `q` is closer than `r` to another robot.
+fn random_move(
+    rng: &mut rand_chacha::ChaCha8Rng,
+    pos: &[[f64; 2]],
+    r: f64,
+    it: usize,
+    iters: usize,
+) -> Option<(usize, [f64; 2])> {
+    let k = rng.random_range(0..pos.len());
+    let step = 0.03 * (1.0 - it as f64 / iters as f64) + 0.002;
+    let q = [
+        pos[k][0] + rng.random_range(-step..=step),
+        pos[k][1] + rng.random_range(-step..=step),
+    ];
+    pos.iter()
+        .enumerate()
+        .all(|(j, p)| j == k || (p[0] - q[0]).hypot(p[1] - q[1]) >= r)
+        .then_some((k, q))
+}
+
 /// Random single-robot moves that keep every pair at least `r` apart and never lower the coverage.
 fn improve(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) -> f64 {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -235,19 +256,9 @@ fn improve(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) 
     let n_cells = count.len() as f64;
     let mut cov = count.iter().filter(|&&c| c > 0).count();
     for it in 0..iters {
-        let k = rng.random_range(0..pos.len());
-        let step = 0.03 * (1.0 - it as f64 / iters as f64) + 0.002;
-        let q = [
-            pos[k][0] + rng.random_range(-step..=step),
-            pos[k][1] + rng.random_range(-step..=step),
-        ];
-        let apart = pos
-            .iter()
-            .enumerate()
-            .all(|(j, p)| j == k || (p[0] - q[0]).hypot(p[1] - q[1]) >= r);
-        if !apart {
+        let Some((k, q)) = random_move(&mut rng, pos, r, it, iters) else {
             continue;
-        }
+        };
         // the coverage after the move, from the cells whose count crosses zero
         let (old, new) = (covered(a, pos[k]), covered(a, q));
         let mut now = cov;
@@ -286,19 +297,9 @@ fn improve_area(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: 
     let mut own: Vec<f64> = pos.iter().map(|p| a.area_coverage(&[*p])).collect();
     let mut cov = a.area_coverage(pos);
     for it in 0..iters {
-        let k = rng.random_range(0..pos.len());
-        let step = 0.03 * (1.0 - it as f64 / iters as f64) + 0.002;
-        let q = [
-            pos[k][0] + rng.random_range(-step..=step),
-            pos[k][1] + rng.random_range(-step..=step),
-        ];
-        let apart = pos
-            .iter()
-            .enumerate()
-            .all(|(j, p)| j == k || (p[0] - q[0]).hypot(p[1] - q[1]) >= r);
-        if !apart {
+        let Some((k, q)) = random_move(&mut rng, pos, r, it, iters) else {
             continue;
-        }
+        };
         if apart_discs {
             let w = a.area_coverage(&[q]);
             if w >= own[k] {
