@@ -91,4 +91,9 @@ fn a_search_for_area_covers_more_area_and_fewer_cell_centres_than_the_search_for
         packing::spaced_cover_for(a, 30, a.r_avoid(), 20_000, 3, packing::Objective::Area),
         area
     );
+    // no robots: an empty placement covering nothing, for either objective
+    for objective in [packing::Objective::Cells, packing::Objective::Area] {
+        let p = packing::spaced_cover_for(a, 0, a.r_avoid(), 100, 3, objective);
+        assert!(p.positions.is_empty() && p.coverage == 0.0 && p.area_coverage == 0.0);
+    }
 }

@@ -229,7 +229,7 @@ fn best_lattice(a: &Assembly, n: usize, r: f64, objective: Objective) -> (f64, V
 }
 
 /// Move `it` of `iters` of the searches: a random robot `k` and a point `q` up to a shrinking step away,
-/// `None` when `q` is closer than `r` to another robot.
+/// `None` when `q` is closer than `r` to another robot or there is no robot.
 fn random_move(
     rng: &mut rand_chacha::ChaCha8Rng,
     pos: &[[f64; 2]],
@@ -237,6 +237,9 @@ fn random_move(
     it: usize,
     iters: usize,
 ) -> Option<(usize, [f64; 2])> {
+    if pos.is_empty() {
+        return None;
+    }
     let k = rng.random_range(0..pos.len());
     let step = 0.03 * (1.0 - it as f64 / iters as f64) + 0.002;
     let q = [
