@@ -6,7 +6,8 @@ never the left-out hexagon), over `--episodes` episodes from seed `--seed` (defa
 seeds; the test seeds start at 1000), 300 steps, with the `--set` overrides (e.g.
 `task.shield_range=1.01`). One CSV row per setting: the gains, then per world the final coverage, its 95%
 lower bound and the close pairs (reward collisions) per robot-step. The rows are sorted by the summed
-coverage of the settings whose close pairs stay below `--max-pairs` on every world; the best is printed
+coverage (or, with `--score area_coverage`, area coverage) of the settings whose close pairs stay below
+`--max-pairs` on every world; each world's area coverage is written too. The best is printed
 and, with `--out-config`, written as a `--controller-config` file.
 
 Usage: scripts/tune_meanshift.py --out grid.csv [--set task.shield_range=1.01] [--out-config best.toml]
@@ -45,7 +46,8 @@ def run(setting, worlds, args):
                 cmd += ["--set", s]
             d = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
             cov = d["final"]["coverage"]
-            out[w] = (cov["mean"], cov["lo"], d["derived"]["reward_collisions_per_robot_step"]["mean"])
+            area = d["final"].get("area_coverage", {"mean": float("nan")})["mean"]
+            out[w] = (cov["mean"], cov["lo"], d["derived"]["reward_collisions_per_robot_step"]["mean"], area)
         return out
 
 
@@ -58,6 +60,9 @@ def main():
     p.add_argument("--seed", type=int, default=2000)
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE world override (repeatable)")
     p.add_argument("--max-pairs", type=float, default=0.05)
+    p.add_argument("--score", choices=["coverage", "area_coverage"], default="coverage",
+                   help="the metric summed over the worlds to rank settings (area_coverage: the covered "
+                        "area, which does not depend on where the robots sit on the cell grid)")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--enter", type=floats, default=[1.0, 2.0, 4.0])
     p.add_argument("--explore", type=floats, default=[1.0, 2.0, 4.0, 8.0])
@@ -76,11 +81,13 @@ def main():
         row = dict(zip(KEYS, setting))
         for w in worlds:
             name = os.path.splitext(os.path.basename(w))[0]
-            row[f"{name}_coverage"], row[f"{name}_coverage_lo"], row[f"{name}_pairs"] = res[w]
+            (row[f"{name}_coverage"], row[f"{name}_coverage_lo"], row[f"{name}_pairs"],
+             row[f"{name}_area_coverage"]) = res[w]
         row["spaced"] = int(all(res[w][2] < args.max_pairs for w in worlds))
-        row["summed_coverage"] = sum(res[w][0] for w in worlds)
+        score = 3 if args.score == "area_coverage" else 0
+        row[f"summed_{args.score}"] = sum(res[w][score] for w in worlds)
         rows.append(row)
-    rows.sort(key=lambda r: (-r["spaced"], -r["summed_coverage"]))
+    rows.sort(key=lambda r: (-r["spaced"], -r[f"summed_{args.score}"]))
     tmp = args.out + ".tmp"
     with open(tmp, "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -93,7 +100,7 @@ def main():
     if args.out_config:
         tmp = args.out_config + ".tmp"
         with open(tmp, "w") as f:
-            f.write(f"# Mean-shift gains chosen by scripts/tune_meanshift.py: the most summed coverage on "
+            f.write(f"# Mean-shift gains chosen by scripts/tune_meanshift.py: the most summed {args.score} on "
                     f"{', '.join(worlds)}\n# (seeds {args.seed}-{args.seed + args.episodes - 1}, "
                     f"300 steps, set {args.set}) with close pairs < {args.max_pairs} per robot-step on "
                     f"each; grid in {os.path.basename(args.out)}.\n[meanshift]\n")
