@@ -194,13 +194,17 @@ fn the_area_coverage_does_not_depend_on_where_a_robot_sits_on_the_cell_grid() {
             (area - disc).abs() < 0.02 * disc,
             "robot at {p:?}: {area} vs {disc}"
         );
+        // the lone-robot shortcut the packing searches use gives the same figure
+        assert_eq!(a.disc_area(p), area, "robot at {p:?}");
     }
     // two robots on one spot cover it once; a disc half over the edge counts its inside half; far away, 0
     let area = a.area_coverage(&[[0.05, 0.05], [0.05, 0.05]]);
     assert!((area - disc).abs() < 0.02 * disc, "{area}");
     let half = a.area_coverage(&[[0.5, 0.0]]);
     assert!((half - disc / 2.0).abs() < 0.02 * disc, "{half}");
+    assert_eq!(a.disc_area([0.5, 0.0]), half);
     assert_eq!(a.area_coverage(&[[1.5, 1.5]]), 0.0);
+    assert_eq!(a.disc_area([1.5, 1.5]), 0.0);
     // robots on a lattice finer than the radius cover everything
     let grid: Vec<[f64; 2]> = (0..10)
         .flat_map(|i| (0..10).map(move |j| [-0.45 + 0.1 * i as f64, -0.45 + 0.1 * j as f64]))

@@ -226,6 +226,12 @@ pub const METRICS: [&str; 6] = [
 /// (one bit per sub-cell in a byte per row, so 8).
 pub const AREA_SUBSAMPLES: usize = 8;
 
+/// The share of a cell's sub-cell centres set in `bits` (a byte per row).
+fn sub_cell_share(bits: &[u8; AREA_SUBSAMPLES]) -> f64 {
+    let hit: u32 = bits.iter().map(|b| b.count_ones()).sum();
+    hit as f64 / (AREA_SUBSAMPLES * AREA_SUBSAMPLES) as f64
+}
+
 /// The assembly task of one environment: its shapes, the current placement and occupancy.
 #[derive(Debug, Clone)]
 pub struct Assembly {
@@ -444,57 +450,84 @@ impl Assembly {
     /// [`AREA_SUBSAMPLES`]^2 sub-cell centres within the radius of a robot. The error per crossed cell is
     /// about one sub-cell.
     pub fn area_coverage(&self, positions: &[[f64; 2]]) -> f64 {
-        const M: usize = AREA_SUBSAMPLES;
         let cells = self.shape.cells();
         if cells.is_empty() {
             return 0.0;
         }
-        let r = self.occupancy_radius();
-        let r2 = r * r;
-        let l = self.shape.l_cell();
-        let half_diag = l * std::f64::consts::FRAC_1_SQRT_2;
-        // per cell: wholly inside some disc, or one bit per sub-cell centre within reach of a robot (a byte
-        // per row of sub-cells)
+        // per cell: wholly inside some disc, or one bit per sub-cell centre within reach of a robot
         let mut full = vec![false; cells.len()];
-        let mut bits = vec![0u8; cells.len() * M];
-        // column of the sub-cell centre at x in a cell centred at gx: x_i = gx + ((i + 0.5) / M - 0.5) l
-        let col = |x: f64, gx: f64| ((x - gx) / l + 0.5) * M as f64 - 0.5;
+        let mut bits = vec![[0u8; AREA_SUBSAMPLES]; cells.len()];
         for q in positions {
-            self.shape.for_each_cell_within(*q, r + half_diag, |c, d| {
-                if d + half_diag <= r {
-                    full[c] = true;
-                    return;
-                }
-                let g = cells[c];
-                for (j, row) in bits[c * M..(c + 1) * M].iter_mut().enumerate() {
-                    let y = g[1] + ((j as f64 + 0.5) / M as f64 - 0.5) * l;
-                    let dy2 = (q[1] - y).powi(2);
-                    if dy2 > r2 {
-                        continue;
-                    }
-                    let w = (r2 - dy2).sqrt();
-                    let lo = col(q[0] - w, g[0]).ceil().max(0.0);
-                    let hi = col(q[0] + w, g[0]).floor().min(M as f64 - 1.0);
-                    if lo <= hi {
-                        let (lo, hi) = (lo as u32, hi as u32);
-                        *row |= ((u16::MAX >> (15 - hi)) & !((1u16 << lo) - 1)) as u8;
+            self.for_each_disc_cell(*q, |c, b| match b {
+                None => full[c] = true,
+                Some(b) => {
+                    for (row, b) in bits[c].iter_mut().zip(b) {
+                        *row |= b;
                     }
                 }
             });
         }
-        let mut area = 0.0;
-        for (c, &f) in full.iter().enumerate() {
-            area += if f {
-                1.0
-            } else {
-                let hit: u32 = bits[c * M..(c + 1) * M]
-                    .iter()
-                    .map(|b| b.count_ones())
-                    .sum();
-                hit as f64 / (M * M) as f64
-            };
-        }
+        let area: f64 = full
+            .iter()
+            .zip(&bits)
+            .map(|(&f, b)| if f { 1.0 } else { sub_cell_share(&b) })
+            .sum();
         area / cells.len() as f64
+    }
+
+    /// [`Self::area_coverage`] of a lone robot at `p`, without the per-cell buffers: the searches of
+    /// [`super::packing`] call it for every candidate point.
+    pub fn disc_area(&self, p: [f64; 2]) -> f64 {
+        let n = self.shape.cells().len();
+        if n == 0 {
+            return 0.0;
+        }
+        let mut area = 0.0;
+        self.for_each_disc_cell(p, |_, b| {
+            area += b.map_or(1.0, |b| sub_cell_share(&b));
+        });
+        area / n as f64
+    }
+
+    /// Every cell the disc of the occupancy radius around `q` reaches, with `None` when it covers the whole
+    /// cell, else the sub-cell centres it covers: a byte per row of [`AREA_SUBSAMPLES`] sub-cells, one bit
+    /// per column.
+    fn for_each_disc_cell(
+        &self,
+        q: [f64; 2],
+        mut f: impl FnMut(usize, Option<[u8; AREA_SUBSAMPLES]>),
+    ) {
+        const M: usize = AREA_SUBSAMPLES;
+        let cells = self.shape.cells();
+        let r = self.occupancy_radius();
+        let r2 = r * r;
+        let l = self.shape.l_cell();
+        let half_diag = l * std::f64::consts::FRAC_1_SQRT_2;
+        // column of the sub-cell centre at x in a cell centred at gx: x_i = gx + ((i + 0.5) / M - 0.5) l
+        let col = |x: f64, gx: f64| ((x - gx) / l + 0.5) * M as f64 - 0.5;
+        self.shape.for_each_cell_within(q, r + half_diag, |c, d| {
+            if d + half_diag <= r {
+                f(c, None);
+                return;
+            }
+            let g = cells[c];
+            let mut bits = [0u8; M];
+            for (j, row) in bits.iter_mut().enumerate() {
+                let y = g[1] + ((j as f64 + 0.5) / M as f64 - 0.5) * l;
+                let dy2 = (q[1] - y).powi(2);
+                if dy2 > r2 {
+                    continue;
+                }
+                let w = (r2 - dy2).sqrt();
+                let lo = col(q[0] - w, g[0]).ceil().max(0.0);
+                let hi = col(q[0] + w, g[0]).floor().min(M as f64 - 1.0);
+                if lo <= hi {
+                    let (lo, hi) = (lo as u32, hi as u32);
+                    *row = ((u16::MAX >> (15 - hi)) & !((1u16 << lo) - 1)) as u8;
+                }
+            }
+            f(c, Some(bits));
+        });
     }
 
     /// The observation layout.

@@ -190,7 +190,7 @@ fn best_lattice(a: &Assembly, n: usize, r: f64, objective: Objective) -> (f64, V
                     let mut w: Vec<(f64, usize)> = where_
                         .iter()
                         .enumerate()
-                        .map(|(k, p)| (a.area_coverage(&[*p]), k))
+                        .map(|(k, p)| (a.disc_area(*p), k))
                         .collect();
                     w.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
                     let pos: Vec<[f64; 2]> = w.iter().take(n).map(|&(_, k)| where_[k]).collect();
@@ -297,14 +297,14 @@ fn improve(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) 
 fn improve_area(a: &Assembly, pos: &mut [[f64; 2]], r: f64, iters: usize, seed: u64) -> f64 {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let apart_discs = r >= 2.0 * a.occupancy_radius();
-    let mut own: Vec<f64> = pos.iter().map(|p| a.area_coverage(&[*p])).collect();
+    let mut own: Vec<f64> = pos.iter().map(|p| a.disc_area(*p)).collect();
     let mut cov = a.area_coverage(pos);
     for it in 0..iters {
         let Some((k, q)) = random_move(&mut rng, pos, r, it, iters) else {
             continue;
         };
         if apart_discs {
-            let w = a.area_coverage(&[q]);
+            let w = a.disc_area(q);
             if w >= own[k] {
                 cov += w - own[k];
                 own[k] = w;
