@@ -470,7 +470,7 @@ impl Assembly {
         let area: f64 = full
             .iter()
             .zip(&bits)
-            .map(|(&f, b)| if f { 1.0 } else { sub_cell_share(&b) })
+            .map(|(&f, b)| if f { 1.0 } else { sub_cell_share(b) })
             .sum();
         area / cells.len() as f64
     }
