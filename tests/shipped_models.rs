@@ -35,7 +35,13 @@ const WORLDS: [(&str, &str); 10] = [
 
 /// Directories evaluated with `--set` overrides of that world (their README's): models that see more than
 /// the paper's observation.
-const SETS: [(&str, &[&str]); 1] = [("assembly/lloyd/clone_centroid", &["task.centroid_obs=true"])];
+const SETS: [(&str, &[&str]); 2] = [
+    ("assembly/lloyd/clone_centroid", &["task.centroid_obs=true"]),
+    (
+        "assembly/lloyd/clone_centroid_s3",
+        &["task.centroid_obs=true"],
+    ),
+];
 
 #[test]
 fn every_committed_model_loads_into_the_world_it_is_evaluated_in() {

@@ -619,6 +619,71 @@ fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() 
 }
 
 #[test]
+fn a_dagger_student_acts_itself_yet_learns_the_rules_actions_and_leaves_its_critic_alone() {
+    // `student = 1`: every robot of the team takes its own actor's action, and the rule only labels the
+    // states that leads to. The actor still comes near the rule's actions, and the critic, whose stored
+    // actions are not the ones taken, does not learn.
+    let dir = common::tempdir();
+    let run = |name: &str, student: &str| {
+        let cfg = tiny_config(
+            dir.path(),
+            &format!("{name}.toml"),
+            &format!("imitate = {{ team = \"prey\", controller = \"reynolds\"{student} }}"),
+            6,
+        );
+        let fresh = Trainer::new(&cfg).unwrap();
+        let prey = fresh.world.team_index("prey").unwrap();
+        let l = fresh.learners[prey].as_ref().unwrap();
+        let (before, critic) = (distance_to_reynolds(&l.actor), bits(&l.critic));
+        let out = dir.path().join(name);
+        swarmlens::train::run(&cfg, &out, false).unwrap();
+        let model = swarmlens::policy::model::Model::load(out.join("model")).unwrap();
+        let team = model.team("prey").unwrap();
+        (
+            before,
+            distance_to_reynolds(&team.actor),
+            critic,
+            bits(&team.critic),
+            out,
+        )
+    };
+    let (before, after, critic0, critic1, dagger) = run("dagger", ", student = 1.0");
+    // measured on the rule's own rollout, which the student never drove: 0.68 -> 0.40 here
+    assert!(after < 0.7 * before, "before {before}, after {after}");
+    assert_eq!(critic0, critic1, "the critic learned from labels");
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dagger.join("model/model.json")).unwrap())
+            .unwrap();
+    assert_eq!(card["train_config"]["imitate"]["student"], 1.0);
+    // the student's actions change what the rule labels: another actor than plain cloning's
+    let (_, _, _, _, plain) = run("plain", "");
+    let actor =
+        |d: &std::path::Path| std::fs::read(d.join("model/actor_prey.safetensors")).unwrap();
+    assert_ne!(actor(&dagger), actor(&plain));
+    // a share of 0 is plain cloning, bit for bit (it draws no random numbers)
+    let (_, _, _, _, zero) = run("zero", ", student = 0.0");
+    assert_eq!(actor(&zero), actor(&plain));
+    // out of range, or with an actor that learns from the taken actions, is refused with the key named
+    for (name, extra, needle) in [
+        ("s.toml", ", student = 1.5", "must be finite and in [0, 1]"),
+        (
+            "q.toml",
+            ", student = 0.5, actor = \"q\"",
+            "behaviour cloning",
+        ),
+    ] {
+        let c = tiny_config(
+            dir.path(),
+            name,
+            &format!("imitate = {{ team = \"prey\", controller = \"reynolds\"{extra} }}"),
+            1,
+        );
+        let err = Trainer::new(&c).err().expect("must fail").to_string();
+        assert!(err.contains("student") && err.contains(needle), "{err}");
+    }
+}
+
+#[test]
 fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning() {
     // `actor = "q"`: the rule still acts, but its actor follows the critic (TD3+BC with bc_weight): with no
     // behaviour-cloning term it does not come near the rule's actions as the clone does; with a large one

@@ -92,6 +92,8 @@ enum Step {
     Imitate,
     /// The actor stays.
     CriticOnly,
+    /// The actor fits the batch's actions; the critic stays.
+    ImitateActor,
 }
 
 /// Losses of one update.
@@ -141,6 +143,13 @@ impl Learner {
         self.update_t(b, Step::Imitate).map_err(ce)?
     }
 
+    /// The actor's step of [`Learner::update_imitation`] alone, the critic left as it is (DAgger, whose
+    /// stored actions are labels rather than the actions taken); both target networks still follow their
+    /// networks. The critic loss is NaN.
+    pub fn update_imitation_actor(&mut self, b: &Batch) -> Result<UpdateStats> {
+        self.update_t(b, Step::ImitateActor).map_err(ce)?
+    }
+
     /// The critic's TD step of [`Learner::update`] alone, the actor left as it is (a critic warm-up,
     /// `actor_delay`); both target networks still follow their networks. The actor loss is NaN.
     pub fn update_critic(&mut self, b: &Batch) -> Result<UpdateStats> {
@@ -148,37 +157,42 @@ impl Learner {
     }
 
     fn update_t(&mut self, b: &Batch, step: Step) -> candle_core::Result<Result<UpdateStats>> {
-        let imitate = step == Step::Imitate;
+        let imitate = matches!(step, Step::Imitate | Step::ImitateActor);
         let n = b.rew.len();
         let d = self.actor.spec.input;
         let a_dim = self.actor.spec.output;
         let dev = Device::Cpu;
         let o = Tensor::from_slice(&b.obs, (n, d), &dev)?;
-        let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
         let a = Tensor::from_slice(&b.act, (n, a_dim), &dev)?;
-        let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
-        // critic: y = r + gamma Q'(o', pi'(o')), or its n-step form
-        let a2 = self.actor_target.forward_t(&o2)?;
-        let q2 = self
-            .critic_target
-            .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
-        let y = (r + self.discounted(q2, b)?)?.detach();
-        let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
-        let critic_loss = (q - y)?.sqr()?.mean_all()?;
-        let vars = self.critic.vars();
-        let grads = critic_loss.backward()?;
-        let mut g = grads_of(&grads, &vars)?;
-        if let Err(e) = clip_grad_norm(&mut g, self.cfg.grad_clip) {
-            return Ok(Err(e));
-        }
-        if let Err(e) = self.opt_critic.step(&vars, &g) {
-            return Ok(Err(e));
-        }
+        let critic_loss = if step == Step::ImitateActor {
+            f64::NAN
+        } else {
+            let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
+            let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
+            // critic: y = r + gamma Q'(o', pi'(o')), or its n-step form
+            let a2 = self.actor_target.forward_t(&o2)?;
+            let q2 = self
+                .critic_target
+                .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
+            let y = (r + self.discounted(q2, b)?)?.detach();
+            let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
+            let critic_loss = (q - y)?.sqr()?.mean_all()?;
+            let vars = self.critic.vars();
+            let grads = critic_loss.backward()?;
+            let mut g = grads_of(&grads, &vars)?;
+            if let Err(e) = clip_grad_norm(&mut g, self.cfg.grad_clip) {
+                return Ok(Err(e));
+            }
+            if let Err(e) = self.opt_critic.step(&vars, &g) {
+                return Ok(Err(e));
+            }
+            critic_loss.to_scalar::<f32>()? as f64
+        };
         if step == Step::CriticOnly {
             soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
             soft_update(&self.critic_target, &self.critic, self.cfg.tau)?;
             return Ok(Ok(UpdateStats {
-                critic_loss: critic_loss.to_scalar::<f32>()? as f64,
+                critic_loss,
                 actor_loss: f64::NAN,
             }));
         }
@@ -208,7 +222,7 @@ impl Learner {
         soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
         soft_update(&self.critic_target, &self.critic, self.cfg.tau)?;
         Ok(Ok(UpdateStats {
-            critic_loss: critic_loss.to_scalar::<f32>()? as f64,
+            critic_loss,
             actor_loss: actor_loss.to_scalar::<f32>()? as f64,
         }))
     }

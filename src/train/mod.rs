@@ -131,6 +131,19 @@ pub struct ImitateConfig {
     /// What the team's actor learns from the rule's transitions (default `clone`).
     #[serde(default)]
     pub actor: ImitateActor,
+    /// DAgger (Ross, Gordon and Bagnell 2011): the chance, per robot and step, that a robot of the team
+    /// takes its own actor's action (plus the exploration's Gaussian noise) instead of the rule's. The
+    /// action stored is the rule's in every case, so the actor learns what the rule would do in the states
+    /// its own actions lead to. The stored actions are then not the ones taken, so the critic does not learn
+    /// (train it afterwards on the actor's own transitions with `actor_delay`). 0 (the default): the rule
+    /// always acts, as without this key. In `[0, 1]`; above 0 it needs `actor = "clone"` and no
+    /// `store_applied`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub student: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The actor's objective in an `[imitate]` run.
@@ -200,6 +213,10 @@ impl TrainConfig {
             ("[explore]", "random_start", x.random_start, 0.0, 1.0, false),
             ("[explore]", "random_end", x.random_end, 0.0, 1.0, false),
         ];
+        let mut ranges = ranges.to_vec();
+        if let Some(im) = &self.imitate {
+            ranges.push(("[imitate]", "student", im.student, 0.0, 1.0, false));
+        }
         for (table, key, v, lo, hi, open) in ranges {
             let ok = v.is_finite() && v <= hi && (v > lo || (v == lo && !open));
             if !ok {
@@ -213,6 +230,30 @@ impl TrainConfig {
                     table,
                     key,
                     format!("must be finite and {range}, got {v}"),
+                ));
+            }
+        }
+        if let Some(im) = self.imitate.as_ref().filter(|im| im.student > 0.0) {
+            if im.actor != ImitateActor::Clone {
+                return Err(bad(
+                    "[imitate]",
+                    "student",
+                    format!(
+                        "is {} but actor = \"q\": the stored actions are the rule's, not the ones \
+                         taken, which only behaviour cloning (actor = \"clone\") can learn from",
+                        im.student
+                    ),
+                ));
+            }
+            if self.learn.store_applied {
+                return Err(bad(
+                    "[imitate]",
+                    "student",
+                    format!(
+                        "is {} with [learn] store_applied: the stored actions are the rule's labels, \
+                         not the applied actions",
+                        im.student
+                    ),
                 ));
             }
         }
@@ -266,6 +307,7 @@ fn ce(e: candle_core::Error) -> Error {
 struct Imitator {
     team: usize,
     actor: ImitateActor,
+    student: f64,
     name: String,
     params: Option<crate::baseline::BaselineConfig>,
     controllers: Vec<Box<dyn crate::control::Controller>>,
@@ -461,6 +503,7 @@ impl Trainer {
                 let mut im = Imitator {
                     team: t,
                     actor: im.actor,
+                    student: im.student,
                     name: im.controller.clone(),
                     params,
                     controllers: Vec::new(),
@@ -533,10 +576,18 @@ impl Trainer {
         let mut windows = vec![NStep::new(n_step, self.cfg.learn.gamma); teams];
         for _ in 0..steps {
             let mut acts = Vec::with_capacity(teams);
+            // the rule's actions where a DAgger student acted instead (`[imitate] student`)
+            let mut labels: Vec<Option<Vec<f32>>> = vec![None; teams];
             for (t, o) in obs.iter().enumerate() {
                 let rows = o.len() / d.max(1);
                 acts.push(match self.imitated(t)? {
-                    Some(a) => a,
+                    Some(rule) => match self.student_mix(t, o, rows, &rule)? {
+                        Some(taken) => {
+                            labels[t] = Some(rule);
+                            taken
+                        }
+                        None => rule,
+                    },
                     None => self.act(t, o, rows, eps)?,
                 });
             }
@@ -567,10 +618,11 @@ impl Trainer {
                     .collect();
                 returns[t] += rew.iter().map(|&r| r as f64).sum::<f64>() / rew.len().max(1) as f64;
                 if self.learners[t].is_some() {
+                    let stored = labels[t].as_ref().unwrap_or(&acts[t]);
                     if n_step > 1 {
-                        windows[t].push(&obs[t], &acts[t], &rew, &next, &mut self.buffers[t]);
+                        windows[t].push(&obs[t], stored, &rew, &next, &mut self.buffers[t]);
                     } else {
-                        self.buffers[t].push(&obs[t], &acts[t], &rew, &next);
+                        self.buffers[t].push(&obs[t], stored, &rew, &next);
                     }
                 }
                 obs[t] = next;
@@ -620,6 +672,11 @@ impl Trainer {
                 .imitator
                 .as_ref()
                 .is_some_and(|im| im.team == t && im.actor == ImitateActor::Clone);
+            // a DAgger student's stored actions are labels, not the actions taken: no TD for its critic
+            let dagger = self
+                .imitator
+                .as_ref()
+                .is_some_and(|im| im.team == t && im.student > 0.0);
             let mut sum = 0.0;
             for k in 0..n {
                 self.buffers[t].sample(self.cfg.batch_size, &mut self.rng, &mut b);
@@ -627,7 +684,9 @@ impl Trainer {
                     .as_mut()
                     .ok_or_else(|| Error::Invalid("no learner".into()))?;
                 let warming = self.counters.updates + (k as u64) < self.cfg.learn.actor_delay;
-                sum += if warming {
+                sum += if dagger {
+                    l.update_imitation_actor(&b)?
+                } else if warming {
                     l.update_critic(&b)?
                 } else if imitate {
                     l.update_imitation(&b)?
@@ -677,6 +736,37 @@ impl Trainer {
             *x = (*x as f64 + noise * g).clamp(-1.0, 1.0) as f32;
         }
         Ok(Some(all))
+    }
+
+    /// DAgger's mix (`[imitate] student`): the actions taken by team `t`, each robot's row its own actor's
+    /// (plus the exploration's Gaussian noise) with chance `student`, else the rule's (`rule`, noise
+    /// included). `None` when the team does not imitate or the chance is 0, which draws no random numbers.
+    fn student_mix(
+        &mut self,
+        t: usize,
+        obs: &[f32],
+        rows: usize,
+        rule: &[f32],
+    ) -> Result<Option<Vec<f32>>> {
+        let student = match &self.imitator {
+            Some(im) if im.team == t && im.student > 0.0 => im.student,
+            _ => return Ok(None),
+        };
+        let l = self.learners[t]
+            .as_ref()
+            .ok_or_else(|| Error::Invalid("an imitating team without a learner".into()))?;
+        let own = l.actor.forward_rows(obs, rows)?;
+        let noise = self.cfg.explore.noise;
+        let mut taken = rule.to_vec();
+        for (row, pi) in taken.chunks_mut(2).zip(own.chunks(2)) {
+            if self.rng.random::<f64>() < student {
+                for (x, &p) in row.iter_mut().zip(pi) {
+                    let g: f64 = self.rng.sample(rand_distr::StandardNormal);
+                    *x = (p as f64 + noise * g).clamp(-1.0, 1.0) as f32;
+                }
+            }
+        }
+        Ok(Some(taken))
     }
 
     /// Exploring actions of team `t` for `rows` observations.
