@@ -24,7 +24,7 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("SWARMLENS_BIN", os.path.join(ROOT, "target/release/swarmlens"))
-KEYS = ["enter", "explore", "avoid", "spacing", "speed", "lloyd"]
+KEYS = ["enter", "explore", "avoid", "spacing", "speed", "lloyd", "site", "site_spacing"]
 
 
 def floats(text):
@@ -70,10 +70,12 @@ def main():
     p.add_argument("--spacing", type=floats, default=[1.0])
     p.add_argument("--speed", type=floats, default=[0.5, 0.75, 1.0])
     p.add_argument("--lloyd", type=floats, default=[0.0], help="gains of the Lloyd term (default 0: off)")
+    p.add_argument("--site", type=floats, default=[0.0], help="gains of the lattice-site term (default 0: off)")
+    p.add_argument("--site-spacing", type=floats, default=[1.02], help="lattice-site spacings in r_avoid")
     args = p.parse_args()
     worlds = args.worlds.split(",")
     grid = list(itertools.product(args.enter, args.explore, args.avoid, args.spacing, args.speed,
-                                 args.lloyd))
+                                 args.lloyd, args.site, args.site_spacing))
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         results = list(pool.map(lambda s: run(s, worlds, args), grid))
     rows = []

@@ -168,6 +168,69 @@ fn the_lloyd_term_moves_a_robot_to_the_centroid_of_its_voronoi_cell() {
 }
 
 #[test]
+fn the_site_term_moves_a_robot_off_the_shapes_edge_to_the_free_corner_of_a_triangle() {
+    let world = common::shipped("star_assembly.toml");
+    let env = Env::new(&world, 1).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("an assembly world")
+    };
+    let shape = task.shape();
+    let cells = shape.cells();
+    let core = cells[shape.nearest_cell(centre(cells)).0];
+    let full = task.disc_area(core);
+    // walk out from the core (along +x, towards an arm) to where the disc overhangs the edge
+    let mut p = core;
+    while task.disc_area(p) > 0.6 * full {
+        p[0] += 0.005;
+    }
+    let u = [-1.0, 0.0]; // back towards the core
+    let sp = 1.02 * task.r_avoid();
+    let h = sp * 3f64.sqrt() / 2.0;
+    // two robots whose triangle's free corner `c` lies 0.1 m inside of p; their other corner is out of
+    // sensing range
+    let c = [p[0] + 0.1 * u[0], p[1] + 0.1 * u[1]];
+    let a = [c[0] + h * u[0], c[1] + sp / 2.0];
+    let b = [c[0] + h * u[0], c[1] - sp / 2.0];
+    assert!(task.disc_area(c) > task.disc_area(p));
+    let site = MeanShiftParams {
+        enter: 0.0,
+        explore: 0.0,
+        avoid: 0.0,
+        site: 4.0,
+        ..MeanShiftParams::default()
+    };
+    let close = |x: [f64; 2], y: [f64; 2]| (x[0] - y[0]).abs() < 1e-9 && (x[1] - y[1]).abs() < 1e-9;
+    let mut ms = MeanShift::new(site);
+    let got = ms.best_site(task, p, &[p, a, b]).expect("a site");
+    assert!(close(got, c), "{got:?} against {c:?}");
+    let v = ms.desired(task, p, &[p, a, b]);
+    assert!(
+        close(v, [4.0 * (c[0] - p[0]), 4.0 * (c[1] - p[1])]),
+        "{v:?}"
+    );
+    // taken by another robot, the corner is no site: what is chosen instead (a corner of a triangle with
+    // the newcomer) is free and covers more than p; alone, a robot has none
+    let taken = [c[0] - 0.01, c[1]];
+    let team = [p, a, b, taken];
+    let other = ms.best_site(task, p, &team).expect("another site");
+    assert!(!close(other, c));
+    let dist = |x: [f64; 2], y: [f64; 2]| (x[0] - y[0]).hypot(x[1] - y[1]);
+    assert!(team[1..].iter().all(|&q| dist(q, other) >= 0.999 * sp));
+    assert!(task.disc_area(other) > task.disc_area(p));
+    assert_eq!(ms.best_site(task, p, &[p]), None);
+    // a robot on its triangle's corner in the core, its disc wholly in the shape, stays
+    let (a2, b2) = (
+        [core[0] + h, core[1] + sp / 2.0],
+        [core[0] + h, core[1] - sp / 2.0],
+    );
+    assert_eq!(ms.best_site(task, core, &[core, a2, b2]), None);
+    assert_eq!(ms.desired(task, core, &[core, a2, b2]), [0.0, 0.0]);
+    // off (the default gain) the term is absent
+    let off = MeanShiftParams { site: 0.0, ..site };
+    assert_eq!(MeanShift::new(off).desired(task, p, &[p, a, b]), [0.0, 0.0]);
+}
+
+#[test]
 fn bad_settings_and_worlds_are_clear_errors() {
     let dir = common::tempdir();
     let path = dir.path().join("c.toml");
@@ -186,6 +249,11 @@ fn bad_settings_and_worlds_are_clear_errors() {
     assert!(e.contains("avoid"), "{e}");
     let e = bad("[meanshift]\nlloyd = -1.0\n");
     assert!(e.contains("[meanshift]") && e.contains("lloyd"), "{e}");
+    let e = bad("[meanshift]\nsite_spacing = 0.9\n");
+    assert!(
+        e.contains("[meanshift]") && e.contains("site_spacing"),
+        "{e}"
+    );
     let e = bad("[meanshift]\nstiffness = 1.0\n");
     assert!(e.contains("stiffness"), "{e}");
     std::fs::write(&path, "[meanshift]\nspacing = 1.1\n").unwrap();

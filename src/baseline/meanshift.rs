@@ -3,7 +3,7 @@
 //! (2023), whose mean-shift condition the assembly reward reuses (PAPER-SPEC, reward condition 3).
 //!
 //! Each robot of an assembly world sets a desired velocity from three terms, all from what the task lets
-//! it sense, and a fourth, off by default, that senses more:
+//! it sense, and two more, off by default, that sense more:
 //! - entering: `enter * (g* - p)` while outside the shape, `g*` the nearest cell centre (the observation's
 //!   target cell);
 //! - exploring: `explore * m`, `m = sum_k rho_k (g_k - p) / sum_k rho_k`, the mean-shift vector over the
@@ -21,6 +21,14 @@
 //!   Automation 20(2), 243-255 (2004), for a uniform density: it spreads the robots into centroidal
 //!   Voronoi cells, which tend to hexagons. It senses more than the task's observation does: every cell
 //!   within `r_sense`, occupied or not, and the robots within `2 r_sense`.
+//!
+//! - settling (off by default, `site > 0`): `site * (s* - p)`, `s*` the best lattice site
+//!   ([`MeanShift::best_site`]): of the points `site_spacing * r_avoid` from two neighbours (the third
+//!   corner of their triangle) that no other robot is nearer to than that, the one where the robot's disc
+//!   would cover the most of the shape, if more than where it is. Robots that move to such sites settle
+//!   in the triangular order of a packing, one triangle at a time, and those whose discs overhang the
+//!   shape's edge move in where there is room. It senses more than the task's observation does: the
+//!   robots within `r_sense + site_spacing * r_avoid` and the shape under a disc at each site.
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
 //! allows (a holonomic drive: `f = drag v + m (v* - v) / dt`, each component clipped to the box;
@@ -52,6 +60,10 @@ pub struct MeanShiftParams {
     /// Gain (1/s) toward the centroid of the robot's Voronoi cell in the shape (Cortés et al. 2004).
     /// Default 0: off, the rule of Sun et al.
     pub lloyd: f64,
+    /// Gain (1/s) toward the best lattice site (see [`MeanShift::best_site`]). Default 0: off.
+    pub site: f64,
+    /// Spacing of the lattice sites as a multiple of the task's r_avoid, in [1, 2]. Default 1.02.
+    pub site_spacing: f64,
 }
 
 impl Default for MeanShiftParams {
@@ -63,6 +75,8 @@ impl Default for MeanShiftParams {
             spacing: 1.0,
             speed: 0.5,
             lloyd: 0.0,
+            site: 0.0,
+            site_spacing: 1.02,
         }
     }
 }
@@ -78,7 +92,9 @@ impl MeanShiftParams {
         check_range(file, t, "spacing", self.spacing, 0.0, 2.0)?;
         check(file, t, "speed", self.speed, 0.0, false)?;
         check_range(file, t, "speed", self.speed, 0.0, 1.0)?;
-        check(file, t, "lloyd", self.lloyd, 0.0, true)
+        check(file, t, "lloyd", self.lloyd, 0.0, true)?;
+        check(file, t, "site", self.site, 0.0, true)?;
+        check_range(file, t, "site_spacing", self.site_spacing, 1.0, 2.0)
     }
 }
 
@@ -126,6 +142,12 @@ impl MeanShift {
                 v[1] += prm.lloyd * (c[1] - p[1]);
             }
         }
+        if prm.site > 0.0 {
+            if let Some(c) = self.best_site(task, p, team) {
+                v[0] += prm.site * (c[0] - p[0]);
+                v[1] += prm.site * (c[1] - p[1]);
+            }
+        }
         if let Some(m) = task.mean_shift(p, task.occupied(), &mut self.free) {
             v[0] += prm.explore * m[0];
             v[1] += prm.explore * m[1];
@@ -142,6 +164,62 @@ impl MeanShift {
             }
         }
         v
+    }
+
+    /// The lattice site for a robot at `p` among the team's robots `team` (the robot itself skipped by
+    /// distance), or `None`: of the points `s = site_spacing * r_avoid` from two robots within `r_sense`
+    /// (the third corner of a triangle of side `s`, on either side of the pair), those within `r_sense` of
+    /// `p` and at least `s` from every other robot, the one whose disc of the occupancy radius covers the
+    /// most of the shape ([`crate::task::assembly::Assembly::disc_area`]), if that is more than the disc
+    /// at `p` covers. Discs at least `s` apart do not overlap, so the move raises the team's covered
+    /// area by the difference. It senses the robots within `r_sense + s` and the shape under the disc at
+    /// each site.
+    pub fn best_site(
+        &mut self,
+        task: &crate::task::assembly::Assembly,
+        p: [f64; 2],
+        team: &[[f64; 2]],
+    ) -> Option<[f64; 2]> {
+        let r = task.spec.r_sense;
+        let sp = self.params.site_spacing * task.r_avoid();
+        self.near.clear();
+        self.near.extend(team.iter().copied().filter(|q| {
+            let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+            d > 1e-9 && d < r + sp
+        }));
+        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let mut best: Option<([f64; 2], f64)> = None;
+        let mut here = None;
+        let n = self.near.len();
+        for a in 0..n {
+            let qa = self.near[a];
+            if dist(qa, p) >= r {
+                continue;
+            }
+            for b in a + 1..n {
+                let qb = self.near[b];
+                let l = dist(qa, qb);
+                if dist(qb, p) >= r || l < 1e-9 || l >= 2.0 * sp {
+                    continue;
+                }
+                // the two points s from both: the pair's midpoint plus h along its normal
+                let h = (sp * sp - l * l / 4.0).sqrt();
+                let m = [(qa[0] + qb[0]) / 2.0, (qa[1] + qb[1]) / 2.0];
+                let nrm = [(qa[1] - qb[1]) / l, (qb[0] - qa[0]) / l];
+                for sgn in [-1.0, 1.0] {
+                    let c = [m[0] + sgn * h * nrm[0], m[1] + sgn * h * nrm[1]];
+                    // a little slack: a and b themselves sit at s, up to rounding
+                    if dist(c, p) > r || self.near.iter().any(|&q| dist(q, c) < sp * 0.999) {
+                        continue;
+                    }
+                    let gain = task.disc_area(c) - *here.get_or_insert_with(|| task.disc_area(p));
+                    if gain > 0.0 && best.is_none_or(|(_, g)| gain > g) {
+                        best = Some((c, gain));
+                    }
+                }
+            }
+        }
+        best.map(|(c, _)| c)
     }
 
     /// The centroid of `p`'s Voronoi cell in the shape, cut at `r_sense`, among the robots `team` (the
