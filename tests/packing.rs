@@ -97,3 +97,21 @@ fn a_search_for_area_covers_more_area_and_fewer_cell_centres_than_the_search_for
         assert!(p.positions.is_empty() && p.coverage == 0.0 && p.area_coverage == 0.0);
     }
 }
+
+#[test]
+fn a_search_for_area_with_overlapping_discs_keeps_its_spacing_and_never_loses_area() {
+    // at 0.8 r_avoid the discs (radius r_avoid / 2) can overlap, so a move is scored on the whole coverage
+    let env = star();
+    let a = task(&env);
+    let r = 0.8 * a.r_avoid();
+    let p = packing::spaced_cover_for(a, 30, r, 500, 5, packing::Objective::Area);
+    assert_eq!(p.positions.len(), 30);
+    assert_spaced(&p.positions, r);
+    assert_eq!(p.coverage, a.area_coverage(&p.positions));
+    assert!(p.coverage >= p.lattice_coverage - 1e-12);
+    assert!(p.coverage > 0.5, "{}", p.coverage);
+    assert_eq!(
+        packing::spaced_cover_for(a, 30, r, 500, 5, packing::Objective::Area),
+        p
+    );
+}
