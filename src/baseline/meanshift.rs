@@ -182,12 +182,7 @@ impl MeanShift {
     ) -> Option<[f64; 2]> {
         let r = task.spec.r_sense;
         let sp = self.params.site_spacing * task.r_avoid();
-        self.near.clear();
-        self.near.extend(team.iter().copied().filter(|q| {
-            let d = (q[0] - p[0]).hypot(q[1] - p[1]);
-            d > 1e-9 && d < r + sp
-        }));
-        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        self.gather_near(p, team, r + sp);
         let mut best: Option<([f64; 2], f64)> = None;
         let mut here = None;
         let n = self.near.len();
@@ -222,6 +217,15 @@ impl MeanShift {
         best.map(|(c, _)| c)
     }
 
+    /// The robots of `team` closer to `p` than `range`, the robot at `p` itself skipped, into `self.near`.
+    fn gather_near(&mut self, p: [f64; 2], team: &[[f64; 2]], range: f64) {
+        self.near.clear();
+        self.near.extend(team.iter().copied().filter(|&q| {
+            let d = dist(q, p);
+            d > 1e-9 && d < range
+        }));
+    }
+
     /// The centroid of `p`'s Voronoi cell in the shape, cut at `r_sense`, among the robots `team` (the
     /// robot at `p` itself skipped by distance): [`crate::task::assembly::Assembly::voronoi_centroid`] over
     /// the robots within `2 r_sense`.
@@ -231,14 +235,14 @@ impl MeanShift {
         p: [f64; 2],
         team: &[[f64; 2]],
     ) -> Option<[f64; 2]> {
-        let r = task.spec.r_sense;
-        self.near.clear();
-        self.near.extend(team.iter().copied().filter(|q| {
-            let d = (q[0] - p[0]).hypot(q[1] - p[1]);
-            d > 1e-9 && d < 2.0 * r
-        }));
+        self.gather_near(p, team, 2.0 * task.spec.r_sense);
         task.voronoi_centroid(p, &self.near)
     }
+}
+
+/// The distance between two points.
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 impl Controller for MeanShift {
