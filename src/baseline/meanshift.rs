@@ -20,14 +20,13 @@
 //!   Karataş, F. Bullo, "Coverage control for mobile sensing networks", IEEE Transactions on Robotics and
 //!   Automation 20(2), 243-255 (2004), for a uniform density: it spreads the robots into centroidal
 //!   Voronoi cells, which tend to hexagons. It senses more than the task's observation does: every cell
-//!   within `r_sense`, occupied or not, and the robots within `2 r_sense`.
-//!
+//!   within `r_sense`, occupied or not, and the robots within `2 r_sense`;
 //! - settling (off by default, `site > 0`): `site * (s* - p)`, `s*` the best lattice site
 //!   ([`MeanShift::best_site`]): of the points `site_spacing * r_avoid` from two neighbours (the third
 //!   corner of their triangle) that no other robot is nearer to than that, the one where the robot's disc
-//!   would cover the most of the shape, if more than where it is. Robots that move to such sites settle
-//!   in the triangular order of a packing, one triangle at a time, and those whose discs overhang the
-//!   shape's edge move in where there is room. It senses more than the task's observation does: the
+//!   would cover the most of the shape, if more than where it is. It is meant to build the triangles of a
+//!   packing one at a time and to move robots whose discs overhang the shape's edge in where there is
+//!   room (it raises the covered area a little: `models/assembly/site/README.md`). It senses more than the task's observation does: the
 //!   robots within `r_sense + site_spacing * r_avoid` and the shape under a disc at each site.
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
