@@ -146,6 +146,12 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+/// An exploring action: `x` plus Gaussian noise of standard deviation `noise`, clipped to the force box.
+fn jitter(rng: &mut impl Rng, x: f32, noise: f64) -> f32 {
+    let g: f64 = rng.sample(rand_distr::StandardNormal);
+    (x as f64 + noise * g).clamp(-1.0, 1.0) as f32
+}
+
 /// The actor's objective in an `[imitate]` run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -192,7 +198,7 @@ impl TrainConfig {
         }
         let (l, x) = (&self.learn, &self.explore);
         // (table, key, value, lowest allowed, highest allowed, lowest excluded)
-        let ranges = [
+        let mut ranges = vec![
             ("[learn]", "lr_actor", l.lr_actor, 0.0, f64::MAX, false),
             ("[learn]", "lr_critic", l.lr_critic, 0.0, f64::MAX, false),
             ("[learn]", "gamma", l.gamma, 0.0, 1.0, false),
@@ -213,7 +219,6 @@ impl TrainConfig {
             ("[explore]", "random_start", x.random_start, 0.0, 1.0, false),
             ("[explore]", "random_end", x.random_end, 0.0, 1.0, false),
         ];
-        let mut ranges = ranges.to_vec();
         if let Some(im) = &self.imitate {
             ranges.push(("[imitate]", "student", im.student, 0.0, 1.0, false));
         }
@@ -732,8 +737,7 @@ impl Trainer {
         }
         let noise = self.cfg.explore.noise;
         for x in all.iter_mut() {
-            let g: f64 = self.rng.sample(rand_distr::StandardNormal);
-            *x = (*x as f64 + noise * g).clamp(-1.0, 1.0) as f32;
+            *x = jitter(&mut self.rng, *x, noise);
         }
         Ok(Some(all))
     }
@@ -761,8 +765,7 @@ impl Trainer {
         for (row, pi) in taken.chunks_mut(2).zip(own.chunks(2)) {
             if self.rng.random::<f64>() < student {
                 for (x, &p) in row.iter_mut().zip(pi) {
-                    let g: f64 = self.rng.sample(rand_distr::StandardNormal);
-                    *x = (p as f64 + noise * g).clamp(-1.0, 1.0) as f32;
+                    *x = jitter(&mut self.rng, p, noise);
                 }
             }
         }
@@ -786,8 +789,7 @@ impl Trainer {
                 }
             } else {
                 for x in row.iter_mut() {
-                    let g: f64 = self.rng.sample(rand_distr::StandardNormal);
-                    *x = (*x as f64 + noise * g).clamp(-1.0, 1.0) as f32;
+                    *x = jitter(&mut self.rng, *x, noise);
                 }
             }
         }
