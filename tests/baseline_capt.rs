@@ -1,9 +1,10 @@
 //! The CAPT assembly planner (Turpin et al. 2014): its goals are spaced, its assignment is optimal, under the
 //! safety shield it fills the star to the packing's level, it is deterministic, and bad settings or worlds
-//! are clear errors.
+//! are clear errors. Its decentralised form (D-CAPT, `swap_range`) exchanges goals between neighbours until
+//! no neighbouring pair can lower its summed squared distance, and fills the star as the centralised one does.
 mod common;
 
-use swarmlens::baseline::capt::{Capt, CaptParams};
+use swarmlens::baseline::capt::{Capt, CaptParams, Plan};
 use swarmlens::baseline::BaselineConfig;
 use swarmlens::control::{self, act_all, Controller};
 use swarmlens::task::{Env, Task};
@@ -148,6 +149,115 @@ fn capt_goals_searched_for_area_cover_more_area_than_goals_searched_for_cells() 
     assert!(e.contains("bad.toml") && e.contains("volume"), "{e}");
 }
 
+fn d_capt(range: f64) -> CaptParams {
+    CaptParams {
+        swap_range: range,
+        ..CaptParams::default()
+    }
+}
+
+#[test]
+fn d_capt_pairs_in_range_exchange_goals_when_that_shortens_their_paths() {
+    let world = star(false);
+    let env = Env::new(&world, 1).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("the star world is an assembly world")
+    };
+    let plan = |goal: Vec<Option<[f64; 2]>>| {
+        let mut p: Plan = Capt::new(d_capt(0.4)).make_plan(task, &[[0.0; 2]; 3], 0.5, 0);
+        assert_eq!(p.t_f, 0.0, "the decentralised planner keeps no common time");
+        p.goal = goal;
+        p
+    };
+    // two robots 0.2 m apart with crossed goals swap them; a third, 1 m away, keeps its own
+    let pos = [[0.0, 0.0], [0.2, 0.0], [1.0, 1.0]];
+    let mut p = plan(vec![Some([0.3, 0.0]), Some([-0.1, 0.0]), Some([1.0, 1.2])]);
+    assert_eq!(p.swap_within(&pos, 0.4), 1);
+    assert_eq!(
+        p.goal,
+        vec![Some([-0.1, 0.0]), Some([0.3, 0.0]), Some([1.0, 1.2])]
+    );
+    // out of range, nothing changes, however much a swap would gain
+    let mut far = plan(vec![Some([0.3, 0.0]), Some([-0.1, 0.0]), Some([1.0, 1.2])]);
+    assert_eq!(far.swap_within(&pos, 0.1), 0);
+    assert_eq!(far.goal[0], Some([0.3, 0.0]));
+    // a goal passes to a closer robot without one
+    let mut spare = plan(vec![Some([0.3, 0.0]), None, Some([1.0, 1.2])]);
+    assert_eq!(spare.swap_within(&pos, 0.4), 1);
+    assert_eq!(spare.goal[..2], [None, Some([0.3, 0.0])]);
+}
+
+#[test]
+fn d_capt_leaves_no_neighbouring_pair_to_improve_and_fills_the_star_as_capt_does() {
+    let world = star(true);
+    let run_d = |range: f64| {
+        let mut env = Env::new(&world, 1000).unwrap();
+        let mut capt = Capt::new(d_capt(range));
+        let mut out = vec![0.0f32; 2 * env.members(0).len()];
+        let mut log = Vec::new();
+        for _ in 0..300 {
+            capt.act(&mut env, 0, &mut out).unwrap();
+            log.push(out.clone());
+            env.step(&[out.as_slice()]).unwrap();
+        }
+        // one more decision at the final positions, then the check of its assignment
+        capt.act(&mut env, 0, &mut out).unwrap();
+        let plan = capt.plan().unwrap().clone();
+        let pos: Vec<[f64; 2]> = env.sim().positions().to_vec();
+        let names = env.task().metric_names();
+        let cov = env.metrics()[names.iter().position(|x| *x == "coverage").unwrap()];
+        (cov, plan, pos, log)
+    };
+    let (cov, plan, pos, log) = run_d(0.4);
+    // the swaps only permute the packing's goals: each is held by exactly one robot
+    let env = Env::new(&world, 1000).unwrap();
+    let Task::Assembly(task) = env.task() else {
+        panic!("the star world is an assembly world")
+    };
+    let fresh = Capt::new(d_capt(0.4)).make_plan(task, &plan.start, 0.5, 0);
+    let key = |g: &[f64; 2]| ((g[0] * 1e9).round() as i64, (g[1] * 1e9).round() as i64);
+    let mut held: Vec<_> = plan
+        .goal
+        .iter()
+        .map(|g| key(&g.expect("a goal each")))
+        .collect();
+    let mut packed: Vec<_> = fresh.goal.iter().map(|g| key(&g.unwrap())).collect();
+    held.sort();
+    packed.sort();
+    assert_eq!(held, packed);
+    // no pair within range can lower its summed squared distance by a swap
+    let sq = |p: [f64; 2], g: [f64; 2]| (p[0] - g[0]).powi(2) + (p[1] - g[1]).powi(2);
+    for i in 0..pos.len() {
+        for j in 0..i {
+            if sq(pos[i], pos[j]) >= 0.4 * 0.4 {
+                continue;
+            }
+            let (gi, gj) = (plan.goal[i].unwrap(), plan.goal[j].unwrap());
+            let now = sq(pos[i], gi) + sq(pos[j], gj);
+            assert!(
+                sq(pos[i], gj) + sq(pos[j], gi) >= now - 1e-12,
+                "{i} and {j}"
+            );
+        }
+    }
+    // it fills the star as the centralised planner does (0.86 in its own test), and exchanging goals is
+    // what makes it work: with a 1 mm range, far below r_avoid, the robots keep their arbitrary first goals
+    let (centralised, _, _) = run(&world, 1000, 300);
+    assert!(
+        cov > 0.86 && cov > centralised - 0.02,
+        "{cov} against CAPT's {centralised}"
+    );
+    let (blind, _, _, _) = run_d(1e-3);
+    assert!(cov > blind + 0.1, "{cov} against {blind} with a 1 mm range");
+    // deterministic, and its actions stay in the force box
+    let (_, _, _, again) = run_d(0.4);
+    assert_eq!(log, again);
+    assert!(log
+        .iter()
+        .flatten()
+        .all(|x| x.is_finite() && x.abs() <= 1.0));
+}
+
 #[test]
 fn capt_errors_are_clear() {
     // a pursuit world has no shape to assemble
@@ -165,6 +275,11 @@ fn capt_errors_are_clear() {
         e.contains("bad.toml") && e.contains("[capt]") && e.contains("spacing"),
         "{e}"
     );
+    // so is a negative exchange range
+    let e = BaselineConfig::from_toml("[capt]\nswap_range = -1\n", common::p("bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bad.toml") && e.contains("swap_range"), "{e}");
     // unknown keys too
     let e = BaselineConfig::from_toml("[capt]\nspeeed = 0.5\n", common::p("bad.toml"))
         .unwrap_err()

@@ -21,6 +21,18 @@
 //! [`super::meanshift`] does. Where goals outnumber robots (never for the shipped shapes) the nearest goals
 //! are used; where robots outnumber the goals the packing found, the robots left over hold still.
 //! Deterministic: the packing's random moves come from `seed` of the `[capt]` table.
+//!
+//! With `swap_range > 0` it runs decentralised, after the paper's D-CAPT, in which robots in communication
+//! range exchange goals when that lowers their summed squared distance to them. The goals are
+//! the same packing (a function of the placed shape, the swarm's size and `seed`, which every robot can
+//! compute alike), but no one assigns
+//! them. Goal `j` of the packing starts with member `j` (an arbitrary assignment), and each step every pair
+//! of members within `swap_range` of each other exchanges goals when that lowers their summed squared
+//! distance to their goals, pass after pass until no such pair is left. Each robot heads straight for its
+//! current goal at the cruise speed, slowing as `gain` times its distance within reach of it. There is no
+//! common arrival time and no reference point: each robot's path is the straight line from where it is to
+//! its current goal. What it needs beyond a robot's own senses is the shape (for the goals) and its
+//! neighbours' goals within `swap_range`, the message D-CAPT's robots exchange.
 
 use super::{check, check_range, holonomic_assembly_team, reach_velocity, top_speed};
 use crate::control::Controller;
@@ -50,6 +62,9 @@ pub struct CaptParams {
     /// What the goals' packing search maximises: `"cells"` (default, the paper's coverage) or `"area"`
     /// ([`packing::Objective`]; the cell grid taken out).
     pub objective: packing::Objective,
+    /// Range (m) within which two robots exchange goals in the decentralised planner (D-CAPT); 0 (default):
+    /// the centralised planner, goals assigned once by the Hungarian algorithm.
+    pub swap_range: f64,
 }
 
 impl Default for CaptParams {
@@ -61,6 +76,7 @@ impl Default for CaptParams {
             iters: 20_000,
             seed: 1,
             objective: packing::Objective::Cells,
+            swap_range: 0.0,
         }
     }
 }
@@ -73,7 +89,13 @@ impl CaptParams {
         check_range(file, t, "spacing", self.spacing, 1.0, 2.0)?;
         check(file, t, "speed", self.speed, 0.0, false)?;
         check_range(file, t, "speed", self.speed, 0.0, 1.0)?;
-        check(file, t, "gain", self.gain, 0.0, true)
+        check(file, t, "gain", self.gain, 0.0, true)?;
+        check(file, t, "swap_range", self.swap_range, 0.0, true)
+    }
+
+    /// Whether the planner runs decentralised (D-CAPT): `swap_range > 0`.
+    pub fn decentralised(&self) -> bool {
+        self.swap_range > 0.0
     }
 }
 
@@ -84,7 +106,8 @@ pub struct Plan {
     pub start: Vec<[f64; 2]>,
     /// Each member's goal (m); `None` for a member left without one.
     pub goal: Vec<Option<[f64; 2]>>,
-    /// Arrival time of every path (s); 0 when no member has to move.
+    /// Arrival time of every path (s); 0 when no member has to move, and always 0 for the decentralised
+    /// planner, whose robots keep no common time.
     pub t_f: f64,
     /// The step the plan was made at.
     pub step0: u64,
@@ -93,6 +116,47 @@ pub struct Plan {
     pub goal_coverage: f64,
     /// The shape it was made for (its number of cells and first cell).
     key: (usize, [f64; 2]),
+}
+
+impl Plan {
+    /// D-CAPT's goal exchange: every pair of members closer than `range` to each other (at `pos`, in
+    /// member order) swaps goals when that lowers their summed squared distance to their goals by more
+    /// than 1e-12 m², pass after pass over the pairs in a fixed order until no pair does. A member without a
+    /// goal counts 0, so a goal passes to a closer member without one. Returns the number of swaps. It
+    /// ends: every swap lowers the summed squared distance of a finite set of assignments.
+    pub fn swap_within(&mut self, pos: &[[f64; 2]], range: f64) -> usize {
+        let sq = |p: [f64; 2], g: Option<[f64; 2]>| {
+            g.map_or(0.0, |g| (p[0] - g[0]).powi(2) + (p[1] - g[1]).powi(2))
+        };
+        let n = pos.len().min(self.goal.len());
+        let r2 = range * range;
+        let mut swaps = 0;
+        loop {
+            let mut changed = false;
+            for i in 0..n {
+                for j in i + 1..n {
+                    let (gi, gj) = (self.goal[i], self.goal[j]);
+                    if gi.is_none() && gj.is_none() {
+                        continue;
+                    }
+                    let d2 = (pos[i][0] - pos[j][0]).powi(2) + (pos[i][1] - pos[j][1]).powi(2);
+                    if d2 >= r2 {
+                        continue;
+                    }
+                    let now = sq(pos[i], gi) + sq(pos[j], gj);
+                    let swapped = sq(pos[i], gj) + sq(pos[j], gi);
+                    if swapped < now - 1e-12 {
+                        self.goal.swap(i, j);
+                        swaps += 1;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                return swaps;
+            }
+        }
+    }
 }
 
 /// The CAPT controller of one team of an assembly world of holonomic robots.
@@ -132,7 +196,12 @@ impl Capt {
         );
         let goals = p.positions;
         let mut goal = vec![None; n];
-        if !goals.is_empty() && n > 0 {
+        if self.params.decentralised() {
+            // D-CAPT: an arbitrary assignment, goal j to member j, which the swaps then improve
+            for (g, &q) in goal.iter_mut().zip(&goals) {
+                *g = Some(q);
+            }
+        } else if !goals.is_empty() && n > 0 {
             // squared distances in whole square micrometres: exact integer costs for the Hungarian
             // algorithm (a 10 m path is 1e14, far from i64's limit)
             let cost = |s: [f64; 2], g: [f64; 2]| -> i64 {
@@ -158,7 +227,11 @@ impl Capt {
             .zip(&goal)
             .filter_map(|(s, g)| g.map(|g| (g[0] - s[0]).hypot(g[1] - s[1])))
             .fold(0.0, f64::max);
-        let t_f = if v > 0.0 { longest / v } else { 0.0 };
+        let t_f = if v > 0.0 && !self.params.decentralised() {
+            longest / v
+        } else {
+            0.0
+        };
         Plan {
             start: start.to_vec(),
             goal,
@@ -174,6 +247,13 @@ impl Capt {
         let Some(g) = plan.goal[k] else {
             return [0.0; 2];
         };
+        if self.params.decentralised() {
+            // straight for the goal; the speed cap is applied by the caller
+            return [
+                self.params.gain * (g[0] - p[0]),
+                self.params.gain * (g[1] - p[1]),
+            ];
+        }
         let s = plan.start[k];
         let (beta, ff) = if plan.t_f > 0.0 && t < plan.t_f {
             (t / plan.t_f, 1.0 / plan.t_f)
@@ -216,6 +296,12 @@ impl Controller for Capt {
                 .fold(f64::INFINITY, f64::min);
             let v = if v_plan.is_finite() { v_plan } else { 0.0 };
             self.plan = Some(self.make_plan(task, &start, v, step));
+        }
+        if self.params.decentralised() {
+            if let Some(plan) = self.plan.as_mut() {
+                let pos: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
+                plan.swap_within(&pos, self.params.swap_range);
+            }
         }
         let Some(plan) = self.plan.as_ref() else {
             return Ok(());
