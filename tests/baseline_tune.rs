@@ -285,6 +285,7 @@ fn controller_benchmark_reports_every_controller_and_the_physics() {
             "meanshift",
             "meanshift+lloyd",
             "capt",
+            "d-capt",
             "env.step"
         ]
     );

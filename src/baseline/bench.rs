@@ -4,6 +4,7 @@
 //! predators), one environment on one thread; only the controllers' `act` calls are timed, and `env.step`
 //! separately, so the two can be compared directly. Episodes restart when done.
 
+use super::capt::{Capt, CaptParams};
 use super::meanshift::{MeanShift, MeanShiftParams};
 use crate::control::{act_all, builtin, Controller};
 use crate::error::Result;
@@ -13,13 +14,25 @@ use std::time::{Duration, Instant};
 
 /// Nanoseconds per agent-step of each controller (`zero`, `random`, and with default parameters `vicsek`,
 /// `reynolds`, `couzin`, or in an assembly world `meanshift`, `meanshift+lloyd` (the Lloyd term on, gain 2)
-/// and `capt`) on `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no
-/// observations) as the last entry. `capt` plans at the first step of each episode (packing search and
-/// assignment), so its figure is that plan spread over the episode's steps plus the tracking.
+/// , `capt` and `d-capt` (its decentralised form with goals exchanged within the task's `r_sense`)) on
+/// `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no observations) as the
+/// last entry. `capt` and `d-capt` plan at the first step of each episode (packing search, and for `capt`
+/// the assignment), so their figures are that plan spread over the episode's steps plus the tracking, and
+/// for `d-capt` the goal exchanges.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
-    let assembly = matches!(world.spec.task, Some(crate::task::TaskSpec::Assembly(_)));
-    let names: &[&str] = if assembly {
-        &["zero", "random", "meanshift", "meanshift+lloyd", "capt"]
+    let r_sense = match &world.spec.task {
+        Some(crate::task::TaskSpec::Assembly(a)) => Some(a.r_sense),
+        _ => None,
+    };
+    let names: &[&str] = if r_sense.is_some() {
+        &[
+            "zero",
+            "random",
+            "meanshift",
+            "meanshift+lloyd",
+            "capt",
+            "d-capt",
+        ]
     } else {
         &["zero", "random", "vicsek", "reynolds", "couzin"]
     };
@@ -36,6 +49,10 @@ pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>
                 "meanshift+lloyd" => Ok(Box::new(MeanShift::new(MeanShiftParams {
                     lloyd: 2.0,
                     ..MeanShiftParams::default()
+                })) as Box<dyn Controller>),
+                "d-capt" => Ok(Box::new(Capt::new(CaptParams {
+                    swap_range: r_sense.unwrap_or(0.0),
+                    ..CaptParams::default()
                 })) as Box<dyn Controller>),
                 _ => builtin(name, t, seed, None),
             })
