@@ -280,6 +280,15 @@ fn capt_errors_are_clear() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("bad.toml") && e.contains("swap_range"), "{e}");
+    // and a decentralised planner without a gain, whose robots would never move
+    let e = BaselineConfig::from_toml(
+        "[capt]\nswap_range = 0.4\ngain = 0\n",
+        common::p("bad.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("bad.toml") && e.contains("gain"), "{e}");
+    assert!(BaselineConfig::from_toml("[capt]\ngain = 0\n", common::p("ok.toml")).is_ok());
     // unknown keys too
     let e = BaselineConfig::from_toml("[capt]\nspeeed = 0.5\n", common::p("bad.toml"))
         .unwrap_err()

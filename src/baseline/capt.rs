@@ -53,7 +53,8 @@ pub struct CaptParams {
     pub spacing: f64,
     /// Cruise speed as a fraction of the robot's top speed, in (0, 1]. Default 0.8.
     pub speed: f64,
-    /// Gain (1/s) pulling a robot back to its reference point. Default 2.
+    /// Gain (1/s) pulling a robot back to its reference point; in the decentralised planner, toward its
+    /// goal, and then it must be above 0. Default 2.
     pub gain: f64,
     /// Random moves of the packing search after the lattice. Default 20000.
     pub iters: usize,
@@ -90,7 +91,12 @@ impl CaptParams {
         check(file, t, "speed", self.speed, 0.0, false)?;
         check_range(file, t, "speed", self.speed, 0.0, 1.0)?;
         check(file, t, "gain", self.gain, 0.0, true)?;
-        check(file, t, "swap_range", self.swap_range, 0.0, true)
+        check(file, t, "swap_range", self.swap_range, 0.0, true)?;
+        if self.decentralised() {
+            // the decentralised robots move by the gain alone: at 0 they would never leave
+            check(file, t, "gain", self.gain, 0.0, false)?;
+        }
+        Ok(())
     }
 
     /// Whether the planner runs decentralised (D-CAPT): `swap_range > 0`.
