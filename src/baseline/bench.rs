@@ -12,13 +12,13 @@ use crate::task::Env;
 use crate::world::World;
 use std::time::{Duration, Instant};
 
-/// Nanoseconds per agent-step of each controller (`zero`, `random`, and with default parameters `vicsek`,
-/// `reynolds`, `couzin`, or in an assembly world `meanshift`, `meanshift+lloyd` (the Lloyd term on, gain 2)
-/// , `capt` and `d-capt` (its decentralised form with goals exchanged within the task's `r_sense`)) on
-/// `world` over `steps` steps, then `env.step` (physics, contacts and rewards; no observations) as the
-/// last entry. `capt` and `d-capt` plan at the first step of each episode (packing search, and for `capt`
-/// the assignment), so their figures are that plan spread over the episode's steps plus the tracking, and
-/// for `d-capt` the goal exchanges.
+/// Nanoseconds per agent-step of each controller on `world` over `steps` steps: `zero`, `random`, and with
+/// default parameters `vicsek`, `reynolds`, `couzin`, or in an assembly world `meanshift`,
+/// `meanshift+lloyd` (the Lloyd term on, gain 2), `capt` and `d-capt` (its decentralised form, goals
+/// exchanged within the task's `r_sense`); then `env.step` (physics, contacts and rewards; no
+/// observations) as the last entry. `capt` and `d-capt` plan at the first step of each episode (packing
+/// search, and for `capt` the assignment), so their figures are that plan spread over the episode's steps
+/// plus the tracking, and for `d-capt` the goal exchanges.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
     let r_sense = match &world.spec.task {
         Some(crate::task::TaskSpec::Assembly(a)) => Some(a.r_sense),

@@ -23,16 +23,17 @@
 //! Deterministic: the packing's random moves come from `seed` of the `[capt]` table.
 //!
 //! With `swap_range > 0` it runs decentralised, after the paper's D-CAPT, in which robots in communication
-//! range exchange goals when that lowers their summed squared distance to them. The goals are
-//! the same packing (a function of the placed shape, the swarm's size and `seed`, which every robot can
-//! compute alike), but no one assigns
-//! them. Goal `j` of the packing starts with member `j` (an arbitrary assignment), and each step every pair
-//! of members within `swap_range` of each other exchanges goals when that lowers their summed squared
-//! distance to their goals, pass after pass until no such pair is left. Each robot heads straight for its
-//! current goal at the cruise speed, slowing as `gain` times its distance within reach of it. There is no
-//! common arrival time and no reference point: each robot's path is the straight line from where it is to
-//! its current goal. What it needs beyond a robot's own senses is the shape (for the goals) and its
-//! neighbours' goals within `swap_range`, the message D-CAPT's robots exchange.
+//! range exchange goals when that lowers their summed squared distance to them. The goals are the same
+//! packing (a function of the placed shape, the swarm's size and `seed`, which every robot can compute
+//! alike), but no one assigns them. Goal `j` of the packing starts with member `j` (an arbitrary
+//! assignment; where goals outnumber robots, the first ones), and each step every pair of members within
+//! `swap_range` of each other exchanges goals when that lowers their summed squared distance to their
+//! goals, pass after pass until no such pair is left; a member without a goal takes a neighbour's goal when
+//! it is nearer to it. Each robot heads straight for its current goal at the cruise speed, slowing as `gain`
+//! times its distance within reach of it. There is no common arrival time and no reference point: each
+//! robot's path is the straight line from where it is to its current goal. What it needs beyond a robot's
+//! own senses is the shape (for the goals) and its neighbours' goals within `swap_range`, the message
+//! D-CAPT's robots exchange.
 
 use super::{check, check_range, holonomic_assembly_team, reach_velocity, top_speed};
 use crate::control::Controller;
