@@ -7,6 +7,7 @@ mod common;
 use swarmlens::baseline::capt::{Capt, CaptParams, Plan};
 use swarmlens::baseline::BaselineConfig;
 use swarmlens::control::{self, act_all, Controller};
+use swarmlens::task::assembly::Assembly;
 use swarmlens::task::{Env, Task};
 use swarmlens::world::World;
 
@@ -18,6 +19,14 @@ fn star(shield: bool) -> World {
         Vec::new()
     };
     World::load_with(path, &sets).unwrap()
+}
+
+/// The assembly task of an environment of the star world.
+fn assembly(env: &Env) -> &Assembly {
+    let Task::Assembly(task) = env.task() else {
+        panic!("the star world is an assembly world")
+    };
+    task
 }
 
 /// Coverage and close pairs at the end of `steps` steps of `world` with seed `seed` under CAPT, and every
@@ -35,9 +44,7 @@ fn run(world: &World, seed: u64, steps: usize) -> (f64, f64, Vec<Vec<f32>>) {
 fn capt_goals_are_spaced_and_the_assignment_cannot_be_improved_by_a_swap() {
     let world = star(false);
     let env = Env::new(&world, 1000).unwrap();
-    let Task::Assembly(task) = env.task() else {
-        panic!("the star world is an assembly world")
-    };
+    let task = assembly(&env);
     let start: Vec<[f64; 2]> = env.sim().positions().to_vec();
     let capt = Capt::new(CaptParams::default());
     let plan = capt.make_plan(task, &start, 0.5, 0);
@@ -114,9 +121,7 @@ fn capt_is_deterministic_replans_each_episode_and_its_actions_stay_in_the_force_
 fn capt_goals_searched_for_area_cover_more_area_than_goals_searched_for_cells() {
     let world = star(false);
     let env = Env::new(&world, 1000).unwrap();
-    let Task::Assembly(task) = env.task() else {
-        panic!("the star world is an assembly world")
-    };
+    let task = assembly(&env);
     let start: Vec<[f64; 2]> = env.sim().positions().to_vec();
     let cfg = BaselineConfig::from_toml("[capt]\nobjective = \"area\"\n", common::p("area.toml"))
         .unwrap();
@@ -160,9 +165,7 @@ fn d_capt(range: f64) -> CaptParams {
 fn d_capt_pairs_in_range_exchange_goals_when_that_shortens_their_paths() {
     let world = star(false);
     let env = Env::new(&world, 1).unwrap();
-    let Task::Assembly(task) = env.task() else {
-        panic!("the star world is an assembly world")
-    };
+    let task = assembly(&env);
     let plan = |goal: Vec<Option<[f64; 2]>>| {
         let mut p: Plan = Capt::new(d_capt(0.4)).make_plan(task, &[[0.0; 2]; 3], 0.5, 0);
         assert_eq!(p.t_f, 0.0, "the decentralised planner keeps no common time");
@@ -211,9 +214,7 @@ fn d_capt_leaves_no_neighbouring_pair_to_improve_and_fills_the_star_as_capt_does
     let (cov, plan, pos, log) = run_d(0.4);
     // the swaps only permute the packing's goals: each is held by exactly one robot
     let env = Env::new(&world, 1000).unwrap();
-    let Task::Assembly(task) = env.task() else {
-        panic!("the star world is an assembly world")
-    };
+    let task = assembly(&env);
     let fresh = Capt::new(d_capt(0.4)).make_plan(task, &plan.start, 0.5, 0);
     let key = |g: &[f64; 2]| ((g[0] * 1e9).round() as i64, (g[1] * 1e9).round() as i64);
     let mut held: Vec<_> = plan
