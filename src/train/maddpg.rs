@@ -177,20 +177,14 @@ impl Learner {
             let y = (r + self.discounted(q2, b)?)?.detach();
             let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
             let critic_loss = (q - y)?.sqr()?.mean_all()?;
-            let vars = self.critic.vars();
-            let grads = critic_loss.backward()?;
-            let mut g = grads_of(&grads, &vars)?;
-            if let Err(e) = clip_grad_norm(&mut g, self.cfg.grad_clip) {
-                return Ok(Err(e));
-            }
-            if let Err(e) = self.opt_critic.step(&vars, &g) {
+            let clip = self.cfg.grad_clip;
+            if let Err(e) = descend(&critic_loss, &self.critic, &mut self.opt_critic, clip)? {
                 return Ok(Err(e));
             }
             critic_loss.to_scalar::<f32>()? as f64
         };
         if step == Step::CriticOnly {
-            soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
-            soft_update(&self.critic_target, &self.critic, self.cfg.tau)?;
+            self.follow_targets()?;
             return Ok(Ok(UpdateStats {
                 critic_loss,
                 actor_loss: f64::NAN,
@@ -210,17 +204,15 @@ impl Learner {
         if self.cfg.bc_weight > 0.0 && !imitate {
             actor_loss = (actor_loss + ((&pi - &a)?.sqr()?.mean_all()? * self.cfg.bc_weight)?)?;
         }
-        let avars = self.actor.vars();
-        let grads = actor_loss.backward()?;
-        let mut g = grads_of(&grads, &avars)?;
-        if let Err(e) = clip_grad_norm(&mut g, self.cfg.grad_clip) {
+        if let Err(e) = descend(
+            &actor_loss,
+            &self.actor,
+            &mut self.opt_actor,
+            self.cfg.grad_clip,
+        )? {
             return Ok(Err(e));
         }
-        if let Err(e) = self.opt_actor.step(&avars, &g) {
-            return Ok(Err(e));
-        }
-        soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
-        soft_update(&self.critic_target, &self.critic, self.cfg.tau)?;
+        self.follow_targets()?;
         Ok(Ok(UpdateStats {
             critic_loss,
             actor_loss: actor_loss.to_scalar::<f32>()? as f64,
@@ -258,6 +250,26 @@ impl Learner {
         })()
         .map_err(ce)
     }
+}
+
+impl Learner {
+    /// Both target networks one soft step toward their networks.
+    fn follow_targets(&self) -> candle_core::Result<()> {
+        soft_update(&self.actor_target, &self.actor, self.cfg.tau)?;
+        soft_update(&self.critic_target, &self.critic, self.cfg.tau)
+    }
+}
+
+/// One optimiser step of `net` down `loss`: its gradients, clipped to `clip` in global norm, then Adam.
+/// The outer error is candle's; the inner one a non-finite gradient or moment.
+fn descend(loss: &Tensor, net: &Mlp, opt: &mut Adam, clip: f64) -> candle_core::Result<Result<()>> {
+    let vars = net.vars();
+    let grads = loss.backward()?;
+    let mut g = grads_of(&grads, &vars)?;
+    if let Err(e) = clip_grad_norm(&mut g, clip) {
+        return Ok(Err(e));
+    }
+    Ok(opt.step(&vars, &g))
 }
 
 fn grads_of(
