@@ -294,19 +294,18 @@ impl Controller for Capt {
             None => true,
             Some(p) => reset || p.start.len() != members.len() || p.key != shape_key(task),
         };
+        let pos: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
         if stale {
-            let start: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
             // the slowest member's cruise speed sets the common arrival time
             let v_plan = members
                 .iter()
                 .map(|&i| self.params.speed * top_speed(&sim.agents()[i].robot))
                 .fold(f64::INFINITY, f64::min);
             let v = if v_plan.is_finite() { v_plan } else { 0.0 };
-            self.plan = Some(self.make_plan(task, &start, v, step));
+            self.plan = Some(self.make_plan(task, &pos, v, step));
         }
         if self.params.decentralised() {
             if let Some(plan) = self.plan.as_mut() {
-                let pos: Vec<[f64; 2]> = members.iter().map(|&i| sim.positions()[i]).collect();
                 plan.swap_within(&pos, self.params.swap_range);
             }
         }
@@ -315,7 +314,7 @@ impl Controller for Capt {
         };
         let t = (step - plan.step0) as f64 * dt;
         for (k, &i) in members.iter().enumerate() {
-            let v = self.desired(plan, k, sim.positions()[i], t);
+            let v = self.desired(plan, k, pos[k], t);
             reach_velocity(
                 &sim.agents()[i].robot,
                 sim.velocities()[i],
