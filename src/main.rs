@@ -18,7 +18,7 @@ fn main() {
         std::env::set_var("RAYON_NUM_THREADS", "1");
     }
     if let Err(e) = swarmlens::cli::run(cli) {
-        eprintln!("error: {e}");
+        eprintln!("error: {}", e.one_line());
         std::process::exit(2);
     }
 }

@@ -374,7 +374,7 @@ fn finite_from_zero(name: &str, v: f64, strict: bool) -> Result<()> {
 /// An error about `value` of the flag `--name`, with the message of `e` (which did not name the flag).
 fn on_flag(name: &str, value: &str, e: Error) -> Error {
     let message = match e {
-        Error::Input { message, .. } => message,
+        Error::Parse { message, .. } => message,
         other => other.to_string(),
     };
     let message = if message.contains(value) {
