@@ -22,6 +22,7 @@ pub mod plot;
 pub mod policy;
 pub mod robot;
 pub mod sim;
+pub mod spatial;
 pub mod stats;
 pub mod task;
 pub mod train;

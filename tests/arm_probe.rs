@@ -4,7 +4,7 @@ mod common;
 use swarmlens::explain::arm::{sgm, sgm_state_held, state_sources, Map};
 use swarmlens::explain::probe::{GhostWorld, ProbeState};
 use swarmlens::explain::voronoi::{boundary_distance, edges, steps_back_below};
-use swarmlens::task::view::Observer;
+use swarmlens::spatial::Observer;
 use swarmlens::task::{Env, Scratch};
 use swarmlens::world::Arena;
 

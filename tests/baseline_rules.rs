@@ -450,7 +450,7 @@ fn rules_see_minimum_images_on_the_torus() {
 #[test]
 fn neighbour_lists_from_the_cell_grid_are_every_pair_within_the_radius() {
     use rand::{Rng, SeedableRng};
-    use swarmlens::baseline::neighbours::Neighbours;
+    use swarmlens::spatial::Neighbours;
     // more than 64 agents take the grid: wrapping on the torus (agents over the whole torus, and four at
     // its corners, each a seam's width from the others only across a seam), over the bounding box in a
     // walled arena (clustered, with a far outlier, so that most cells are empty); fewer take the pair loop.

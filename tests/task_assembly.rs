@@ -3,7 +3,7 @@ mod common;
 
 use std::path::PathBuf;
 use swarmlens::task::assembly::{Assembly, AssemblySpec, PlacementSpec};
-use swarmlens::task::view::View;
+use swarmlens::spatial::View;
 use swarmlens::world::Arena;
 
 const ARENA: Arena = Arena::Walled { half_width: 2.0 };
@@ -385,7 +385,7 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
     };
     let mut scratch = swarmlens::task::assembly::Scratch::default();
     let mut phi_at = |p: [f64; 2]| {
-        let o = swarmlens::task::view::Observer {
+        let o = swarmlens::spatial::Observer {
             pos: p,
             vel: [0.0; 2],
             heading: 0.0,

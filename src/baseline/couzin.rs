@@ -14,7 +14,7 @@
 //! (`turn_rate_deg`, the paper's θ). The paper's sums over the orientation zone are read as excluding the
 //! focal individual.
 
-use super::neighbours::Neighbours;
+use crate::spatial::Neighbours;
 use super::{check, check_range, rotate, unit_or, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
 use rand::{Rng, SeedableRng};
@@ -201,7 +201,7 @@ impl Rule for Couzin {
         let p = &self.params;
         let r_o = p.zone_repulsion + p.zone_orientation;
         let r_a = r_o + p.zone_attraction;
-        self.nb.build(frame, r_a);
+        self.nb.build_at(frame.arena, frame.pos, r_a);
         let cos_half = (0.5 * p.perception_deg.to_radians()).cos();
         let full = p.perception_deg >= 360.0;
         for (i, o) in out.iter_mut().enumerate() {

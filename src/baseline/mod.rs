@@ -49,7 +49,6 @@ pub mod capt;
 pub mod couzin;
 pub mod kinematic;
 pub mod meanshift;
-pub mod neighbours;
 pub mod reynolds;
 pub mod tune;
 pub mod vicsek;

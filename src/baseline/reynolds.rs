@@ -12,7 +12,7 @@
 //! within `fov_deg / 2` of the heading (Reynolds's neighbourhood is a distance and an angle). Reynolds
 //! arbitrates with prioritised acceleration allocation; the weighted sum here is the usual simplification.
 
-use super::neighbours::Neighbours;
+use crate::spatial::Neighbours;
 use super::{check, check_range, rotate, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
 use rand::{Rng, SeedableRng};
@@ -145,7 +145,7 @@ impl Rule for Reynolds {
             .separation_radius
             .max(p.alignment_radius)
             .max(p.cohesion_radius);
-        self.nb.build(frame, reach);
+        self.nb.build_at(frame.arena, frame.pos, reach);
         let cos_half = (0.5 * p.fov_deg.to_radians()).cos();
         let full = p.fov_deg >= 360.0;
         for (i, o) in out.iter_mut().enumerate() {

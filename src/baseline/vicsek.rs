@@ -6,7 +6,7 @@
 //! drawn afresh for every agent and step. In the paper's setting ([`super::kinematic`]) the heading is set to
 //! it and the particle moves `v dt` along it; in the Rapier world the robot turns toward it.
 
-use super::neighbours::Neighbours;
+use crate::spatial::Neighbours;
 use super::{check, check_range, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
 use rand::{Rng, SeedableRng};
@@ -82,7 +82,7 @@ impl Rule for Vicsek {
     }
 
     fn desired(&mut self, frame: &Frame, out: &mut [[f64; 2]]) {
-        self.nb.build(frame, self.params.radius);
+        self.nb.build_at(frame.arena, frame.pos, self.params.radius);
         let half = 0.5 * self.params.eta;
         for (i, o) in out.iter_mut().enumerate() {
             let mut s = frame.dir[i];

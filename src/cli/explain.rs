@@ -1090,7 +1090,7 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
             } else {
                 [p[0], p[1].signum() * (hw - r)]
             };
-            let o = crate::task::view::Observer {
+            let o = crate::spatial::Observer {
                 pos: q,
                 vel: snap.state.velocities[i],
                 heading: snap.state.headings[i],

@@ -132,7 +132,7 @@ pub fn arm(env: &Env, snapshot: &Snapshot, policy: &TeamPolicy, spec: &ArmSpec) 
                         .map_init(
                             crate::task::assembly::Scratch::default,
                             |scratch, (c, q)| {
-                                let o = crate::task::view::Observer {
+                                let o = crate::spatial::Observer {
                                     pos: *c,
                                     vel: [0.0; 2],
                                     heading: 0.0,

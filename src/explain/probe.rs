@@ -15,7 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::sim::Sim;
-use crate::task::view::{Observer, View};
+use crate::spatial::{Observer, View};
 use crate::task::{Env, Scene, Scratch, Snapshot, Task};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -22,7 +22,7 @@
 
 use super::layout::ObsLayout;
 use super::shape::{PlacedShape, RandomPlacement, Shape, ShapePlacement};
-use super::view::{Neighbour, Observer, View};
+use crate::spatial::{Neighbour, Observer, View};
 use crate::error::{Error, Result};
 use crate::sim::Contacts;
 use rand::Rng;
@@ -1107,7 +1107,7 @@ pub struct ShieldScratch {
     hi: Vec<[f64; 2]>,
     pairs: Vec<(usize, usize, [f64; 2], f64)>,
     moved: Vec<bool>,
-    near: crate::baseline::neighbours::Neighbours,
+    near: crate::spatial::Neighbours,
 }
 
 /// Reusable buffers of the assembly observation.

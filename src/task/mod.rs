@@ -2,7 +2,7 @@
 //!
 //! An [`Env`] owns a [`Sim`] and a task ([`assembly`] or [`pursuit`]): `reset(seed)`, per-team observation
 //! matrices, `step(actions per team)` returning per-agent rewards, contacts and `done`. Observations are
-//! built by one function per task, from a query point, the observer's own state and a [`view::View`] of the
+//! built by one function per task, from a query point, the observer's own state and a [`View`](crate::spatial::View) of the
 //! world, so real robots and the explanation module's probes see the same thing; observation overrides (by
 //! layout name) and Gaussian noise are environment settings applied inside that one function.
 //! [`EnvBatch`] steps independent environments together on threads, each deterministic on its own seed.
@@ -12,7 +12,6 @@ pub mod layout;
 pub mod packing;
 pub mod pursuit;
 pub mod shape;
-pub mod view;
 
 use crate::error::{Error, Result};
 use crate::robot::Drive;
@@ -22,7 +21,7 @@ use layout::{ActionLayout, ObsLayout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use view::{Observer, View};
+use crate::spatial::{Observer, View};
 
 /// The `[task]` section of a world file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

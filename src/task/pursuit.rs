@@ -11,7 +11,7 @@
 //! `-wall_penalty` for every agent touching a wall.
 
 use super::layout::ObsLayout;
-use super::view::{Neighbour, Observer, View};
+use crate::spatial::{Neighbour, Observer, View};
 use crate::error::{Error, Result};
 use crate::sim::Contacts;
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! Neighbour lists of every agent of a [`Frame`] at once.
+//! Neighbour lists of every agent of a set of positions at once.
 //!
 //! One pass builds, for every agent, the list of the other agents within a radius, with their minimum-image
 //! displacement and distance, sorted by agent index (so sums over neighbours do not depend on how they were
@@ -7,7 +7,6 @@
 //! cells per side; in a walled arena one over the agents' bounding box. Fewer agents, or a torus too small
 //! for three cells, are checked pair by pair (`O(N^2)`, cheaper for the 50 prey of the pursuit worlds).
 
-use super::Frame;
 use crate::world::Arena;
 
 /// One neighbour of an agent.
@@ -79,12 +78,7 @@ pub struct Neighbours {
 }
 
 impl Neighbours {
-    /// Rebuild the lists: every pair of agents of `frame` strictly closer than `radius`.
-    pub fn build(&mut self, frame: &Frame, radius: f64) {
-        self.build_at(frame.arena, frame.pos, radius);
-    }
-
-    /// [`Self::build`] for bare positions `pos` in `arena`.
+    /// Rebuild the lists: every pair of the positions `pos` in `arena` strictly closer than `radius`.
     pub fn build_at(&mut self, arena: Arena, pos: &[[f64; 2]], radius: f64) {
         let n = pos.len();
         self.start.clear();

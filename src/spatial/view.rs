@@ -1,7 +1,7 @@
 //! The one neighbour-query interface every observation reads the world through.
 //!
 //! A [`View`] is a frozen picture of the agents (positions, velocities, headings, teams) in an arena.
-//! Real robots and (later) the explanation module's ghost probes are observed through the same
+//! Real robots and the explanation module's ghost probes are observed through the same
 //! [`View::nearest`] query, with minimum images on the torus, so nothing needs a second copy of the logic.
 
 use crate::world::Arena;
