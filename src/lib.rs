@@ -15,6 +15,7 @@
 pub mod baseline;
 pub mod cli;
 pub mod control;
+pub mod dynamics;
 pub mod error;
 pub mod explain;
 pub mod io;

@@ -251,9 +251,9 @@ fn cases() -> (Vec<SimCase>, Vec<TrainCase>) {
             // the observation the model was trained with
             let trained: toml::Table =
                 toml::from_str(&std::fs::read_to_string(&world).unwrap()).unwrap();
-            let mut set = vec!["task.shield_range=1.01".to_string()];
-            if trained["task"].get("centroid_obs") == Some(&toml::Value::Boolean(true)) {
-                set.push("task.centroid_obs=true".into());
+            let mut set = vec!["dynamics.filter.shield.range=1.01".to_string()];
+            if trained["task"].get("observe_extra").is_some() {
+                set.push("task.observe_extra=voronoi_centroid".into());
             }
             for w in ["star_assembly", "hexagon_assembly"] {
                 sim.push(case(
@@ -279,7 +279,10 @@ fn cases() -> (Vec<SimCase>, Vec<TrainCase>) {
         ("capt", Some("models/assembly/dcapt/dcapt.toml")),
         ("capt", Some("models/assembly/dcapt/dcapt_area101.toml")),
     ] {
-        for set in [vec![], vec!["task.shield_range=1.01".to_string()]] {
+        for set in [
+            vec![],
+            vec!["dynamics.filter.shield.range=1.01".to_string()],
+        ] {
             sim.push(case(
                 format!("{ctl} {cfg:?} on star_assembly {set:?}"),
                 None,

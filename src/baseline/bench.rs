@@ -5,7 +5,7 @@
 //! separately, so the two can be compared directly. Episodes restart when done.
 
 use super::capt::{Capt, CaptParams};
-use super::meanshift::{MeanShift, MeanShiftParams};
+use super::meanshift::{LloydTerm, MeanShift, MeanShiftParams, MeanShiftTerm};
 use crate::control::{act_all, builtin, Controller};
 use crate::error::Result;
 use crate::task::Env;
@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 /// search, and for `capt` the assignment), so their figures are that plan spread over the episode's steps
 /// plus the tracking, and for `d-capt` the goal exchanges.
 pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>> {
-    let r_sense = match &world.spec.task {
+    let r_sense = match crate::task::TaskSpec::of(world)? {
         Some(crate::task::TaskSpec::Assembly(a)) => Some(a.r_sense),
         _ => None,
     };
@@ -47,7 +47,7 @@ pub fn bench_controllers(world: &World, steps: u64) -> Result<Vec<(String, f64)>
         let mut ctls: Vec<Box<dyn Controller>> = (0..teams)
             .map(|t| match name {
                 "meanshift+lloyd" => Ok(Box::new(MeanShift::new(MeanShiftParams {
-                    lloyd: 2.0,
+                    term: vec![MeanShiftTerm::Lloyd(LloydTerm { gain: 2.0 })],
                     ..MeanShiftParams::default()
                 })) as Box<dyn Controller>),
                 "d-capt" => Ok(Box::new(Capt::new(CaptParams {

@@ -14,20 +14,32 @@
 //!   `R = min(spacing * r_avoid, r_sense)`, a linear spring pushing them apart (the reward's condition 2
 //!   is `d_ij >= r_avoid`), with `u_ji` the unit vector from `j` to `i`. Every robot within `R` counts, not
 //!   only the observation's 6 nearest (at the spacings that matter, 0.3 m, there are rarely more);
-//! - centring (off by default, `lloyd > 0`): `lloyd * (c - p)`, `c` the centroid of the shape's cell centres
+//! - centring (a `[[meanshift.term]] kind = "lloyd"` entry with its `gain`): `gain * (c - p)`, `c` the centroid of the shape's cell centres
 //!   within `r_sense` that lie nearer to this robot than to any other of the team: its Voronoi cell in the
 //!   shape, cut at `r_sense`. This is Lloyd's step of the coverage control of J. Cortés, S. Martínez, T.
 //!   Karataş, F. Bullo, "Coverage control for mobile sensing networks", IEEE Transactions on Robotics and
 //!   Automation 20(2), 243-255 (2004), for a uniform density: it spreads the robots into centroidal
 //!   Voronoi cells, which tend to hexagons. It senses more than the task's observation does: every cell
 //!   within `r_sense`, occupied or not, and the robots within `2 r_sense`;
-//! - settling (off by default, `site > 0`): `site * (s* - p)`, `s*` the best lattice site
-//!   ([`MeanShift::best_site`]): of the points `site_spacing * r_avoid` from two neighbours (the third
+//! - settling (a `kind = "site"` entry with its `gain` and `spacing`): `gain * (s* - p)`, `s*` the best
+//!   lattice site ([`MeanShift::best_site`]): of the points `spacing * r_avoid` from two neighbours (the third
 //!   corner of their triangle) that no other robot is nearer to than that, the one where the robot's disc
 //!   would cover the most of the shape, if more than where it is. It is meant to build the triangles of a
 //!   packing one at a time and to move robots whose discs overhang the shape's edge in where there is
-//!   room (it raises the covered area a little: `models/assembly/site/README.md`). It senses more than the task's observation does: the
-//!   robots within `r_sense + site_spacing * r_avoid` and the shape under a disc at each site.
+//!   room (it raises the covered area a little). It senses more than the task's observation does: the
+//!   robots within `r_sense + spacing * r_avoid` and the shape under a disc at each site.
+//!
+//! The two extra terms are a list, added in list order after the entering term (none: the rule of Sun et
+//! al.):
+//! ```toml
+//! [[meanshift.term]]
+//! kind = "lloyd"
+//! gain = 2.0
+//! [[meanshift.term]]
+//! kind = "site"
+//! gain = 16.0
+//! spacing = 1.04
+//! ```
 //!
 //! The sum is capped at `speed` times the robot's top speed and reached in one step where the force box
 //! allows (a holonomic drive: `f = drag v + m (v* - v) / dt`, each component clipped to the box;
@@ -43,7 +55,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The `[meanshift]` table of a `--controller-config` file.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeanShiftParams {
     /// Gain (1/s) toward the nearest cell centre while outside the shape. Default 2.
@@ -56,13 +68,51 @@ pub struct MeanShiftParams {
     pub spacing: f64,
     /// Cap on the desired speed as a fraction of the robot's top speed, in (0, 1]. Default 0.5.
     pub speed: f64,
-    /// Gain (1/s) toward the centroid of the robot's Voronoi cell in the shape (Cortés et al. 2004).
-    /// Default 0: off, the rule of Sun et al.
-    pub lloyd: f64,
-    /// Gain (1/s) toward the best lattice site (see [`MeanShift::best_site`]). Default 0: off.
-    pub site: f64,
+    /// Terms beyond the rule of Sun et al., added in list order (default: none).
+    pub term: Vec<MeanShiftTerm>,
+}
+
+/// One `[[meanshift.term]]` entry.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum MeanShiftTerm {
+    /// Toward the centroid of the robot's Voronoi cell in the shape (Cortés et al. 2004).
+    Lloyd(LloydTerm),
+    /// Toward the best lattice site ([`MeanShift::best_site`]).
+    Site(SiteTerm),
+}
+
+/// `kind = "lloyd"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LloydTerm {
+    /// Gain (1/s), >= 0.
+    pub gain: f64,
+}
+
+/// `kind = "site"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteTerm {
+    /// Gain (1/s), >= 0.
+    pub gain: f64,
     /// Spacing of the lattice sites as a multiple of the task's r_avoid, in [1, 2]. Default 1.02.
-    pub site_spacing: f64,
+    #[serde(default = "default_site_spacing")]
+    pub spacing: f64,
+}
+
+fn default_site_spacing() -> f64 {
+    1.02
+}
+
+impl MeanShiftTerm {
+    /// The entry's `kind`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            MeanShiftTerm::Lloyd(_) => "lloyd",
+            MeanShiftTerm::Site(_) => "site",
+        }
+    }
 }
 
 impl Default for MeanShiftParams {
@@ -73,9 +123,7 @@ impl Default for MeanShiftParams {
             avoid: 4.0,
             spacing: 1.0,
             speed: 0.5,
-            lloyd: 0.0,
-            site: 0.0,
-            site_spacing: 1.02,
+            term: Vec::new(),
         }
     }
 }
@@ -91,9 +139,25 @@ impl MeanShiftParams {
         check_range(file, t, "spacing", self.spacing, 0.0, 2.0)?;
         check(file, t, "speed", self.speed, 0.0, false)?;
         check_range(file, t, "speed", self.speed, 0.0, 1.0)?;
-        check(file, t, "lloyd", self.lloyd, 0.0, true)?;
-        check(file, t, "site", self.site, 0.0, true)?;
-        check_range(file, t, "site_spacing", self.site_spacing, 1.0, 2.0)
+        for (k, term) in self.term.iter().enumerate() {
+            let at = format!("meanshift.term[{k}] ({})", term.kind());
+            if self.term[..k].iter().any(|o| o.kind() == term.kind()) {
+                return Err(crate::error::Error::input(
+                    file,
+                    &at,
+                    "kind",
+                    format!("a second {:?} entry", term.kind()),
+                ));
+            }
+            match *term {
+                MeanShiftTerm::Lloyd(l) => check(file, &at, "gain", l.gain, 0.0, true)?,
+                MeanShiftTerm::Site(st) => {
+                    check(file, &at, "gain", st.gain, 0.0, true)?;
+                    check_range(file, &at, "spacing", st.spacing, 1.0, 2.0)?;
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -125,7 +189,7 @@ impl MeanShift {
         p: [f64; 2],
         team: &[[f64; 2]],
     ) -> [f64; 2] {
-        let prm = self.params;
+        let prm = &self.params;
         let shape = task.shape();
         let mut v = [0.0; 2];
         if !shape.is_inside(p) {
@@ -135,29 +199,30 @@ impl MeanShift {
                 v[1] += prm.enter * (g[1] - p[1]);
             }
         }
-        if prm.lloyd > 0.0 {
-            if let Some(c) = self.voronoi_centroid(task, p, team) {
-                v[0] += prm.lloyd * (c[0] - p[0]);
-                v[1] += prm.lloyd * (c[1] - p[1]);
-            }
-        }
-        if prm.site > 0.0 {
-            if let Some(c) = self.best_site(task, p, team) {
-                v[0] += prm.site * (c[0] - p[0]);
-                v[1] += prm.site * (c[1] - p[1]);
+        let (explore, avoid, spacing) = (prm.explore, prm.avoid, prm.spacing);
+        for k in 0..self.params.term.len() {
+            let (gain, c) = match self.params.term[k] {
+                MeanShiftTerm::Lloyd(l) => (l.gain, self.voronoi_centroid(task, p, team)),
+                MeanShiftTerm::Site(st) => (st.gain, self.best_site(task, p, team, st.spacing)),
+            };
+            if gain > 0.0 {
+                if let Some(c) = c {
+                    v[0] += gain * (c[0] - p[0]);
+                    v[1] += gain * (c[1] - p[1]);
+                }
             }
         }
         if let Some(m) = task.mean_shift(p, task.occupied(), &mut self.free) {
-            v[0] += prm.explore * m[0];
-            v[1] += prm.explore * m[1];
+            v[0] += explore * m[0];
+            v[1] += explore * m[1];
         }
         // no further than the robot senses
-        let range = (prm.spacing * task.r_avoid()).min(task.spec.r_sense);
+        let range = (spacing * task.r_avoid()).min(task.spec.r_sense);
         for q in team {
             let d = [p[0] - q[0], p[1] - q[1]];
             let dist = d[0].hypot(d[1]);
             if dist > 1e-9 && dist < range {
-                let w = prm.avoid * (range - dist) / dist;
+                let w = avoid * (range - dist) / dist;
                 v[0] += w * d[0];
                 v[1] += w * d[1];
             }
@@ -166,7 +231,7 @@ impl MeanShift {
     }
 
     /// The lattice site for a robot at `p` among the team's robots `team` (the robot itself skipped by
-    /// distance), or `None`: of the points `s = site_spacing * r_avoid` from two robots within `r_sense`
+    /// distance), or `None`: of the points `s = spacing * r_avoid` from two robots within `r_sense`
     /// (the third corner of a triangle of side `s`, on either side of the pair), those within `r_sense` of
     /// `p` and at least `s` from every other robot, the one whose disc of the occupancy radius covers the
     /// most of the shape ([`crate::task::assembly::Assembly::disc_area`]), if that is more than the disc
@@ -178,9 +243,10 @@ impl MeanShift {
         task: &crate::task::assembly::Assembly,
         p: [f64; 2],
         team: &[[f64; 2]],
+        spacing: f64,
     ) -> Option<[f64; 2]> {
         let r = task.spec.r_sense;
-        let sp = self.params.site_spacing * task.r_avoid();
+        let sp = spacing * task.r_avoid();
         self.gather_near(p, team, r + sp);
         let mut best: Option<([f64; 2], f64)> = None;
         let mut here = None;

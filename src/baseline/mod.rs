@@ -271,6 +271,11 @@ impl BaselineConfig {
 
     /// Parse TOML text; `path` names it in errors (which name the table, the key and the line).
     pub fn from_toml(text: &str, path: &Path) -> Result<BaselineConfig> {
+        let raw: toml::Table =
+            toml::from_str(text).map_err(|e| crate::io::toml_error(path, text, &e))?;
+        if let Some(ms) = raw.get("meanshift").and_then(|v| v.as_table()) {
+            crate::task::migrate::refuse_moved_meanshift_keys(ms, path)?;
+        }
         let cfg: BaselineConfig =
             toml::from_str(text).map_err(|e| crate::io::toml_error(path, text, &e))?;
         cfg.validate(path)?;
@@ -362,7 +367,7 @@ pub fn controller_by_name(
     cfg: Option<&BaselineConfig>,
 ) -> Option<Box<dyn Controller>> {
     if name == "meanshift" {
-        let p = cfg.map(|c| c.meanshift).unwrap_or_default();
+        let p = cfg.map(|c| c.meanshift.clone()).unwrap_or_default();
         return Some(Box::new(meanshift::MeanShift::new(p)));
     }
     if name == "capt" {

@@ -1042,7 +1042,10 @@ fn confined(a: &ExplainArgs) -> Result<serde_json::Value> {
             "the confined analysis needs a walled arena",
         ));
     }
-    if !matches!(world.spec.task, Some(crate::task::TaskSpec::Pursuit(_))) {
+    if !matches!(
+        crate::task::TaskSpec::of(&world)?,
+        Some(crate::task::TaskSpec::Pursuit(_))
+    ) {
         return Err(Error::input(
             a.world_path()?,
             "task",

@@ -32,7 +32,7 @@ pub struct TeamPolicy {
     pub shaping: Option<Shaping>,
 }
 
-/// Weights of the assembly's shaping potential (see [`crate::task::assembly::AssemblySpec`]).
+/// Weights of the assembly's shaping potential (the `potential` reward term, [`crate::task::reward`]).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 pub struct Shaping {
     /// Per metre outside the shape.
@@ -54,10 +54,21 @@ struct TeamJson {
     mask: Vec<String>,
 }
 
+/// The world's modifiers as a format-2 card records them (only what loading needs).
+#[derive(Deserialize)]
+struct ModifiersJson {
+    #[serde(default)]
+    reward: Vec<crate::task::reward::TermSpec>,
+}
+
 #[derive(Deserialize)]
 struct ModelJson {
+    /// Format 1: the shaping potential, if any.
     #[serde(default)]
     reward_shaping: Option<Shaping>,
+    /// Format 2: the reward terms, filters and extra observations as written.
+    #[serde(default)]
+    modifiers: Option<ModifiersJson>,
     task: String,
     teams: std::collections::BTreeMap<String, TeamJson>,
 }
@@ -98,7 +109,17 @@ impl Model {
                     )
                 })?;
         let mut teams = Vec::new();
-        let shaping = mj.reward_shaping;
+        let shaping = mj.reward_shaping.or_else(|| {
+            mj.modifiers.as_ref().and_then(|m| {
+                m.reward.iter().find_map(|t| match t {
+                    crate::task::reward::TermSpec::Potential(p) => Some(Shaping {
+                        weight: p.weight,
+                        spacing_weight: p.spacing,
+                    }),
+                    _ => None,
+                })
+            })
+        });
         for (name, t) in mj.teams {
             let actor = Mlp::load(dir.join(&t.actor), t.actor_net.clone())?;
             let critic = Mlp::load(dir.join(&t.critic), t.critic_net.clone())?;

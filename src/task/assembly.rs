@@ -7,7 +7,7 @@
 //! `r_avoid / 2`) of its centre.
 //!
 //! Observation (`8 + 4 n_neighbours + 2 n_cells`, 192 by default; 2 more, the Voronoi centroid, with
-//! `centroid_obs`): own position and velocity; the `n_neighbours` nearest robots within `r_sense`
+//! `observe_extra = ["voronoi_centroid"]`): own position and velocity; the `n_neighbours` nearest robots within `r_sense`
 //! (relative position and relative velocity, world frame); the target cell (the nearest cell centre) as
 //! relative position and relative velocity (`-v`), both zero when inside; the unoccupied cells within
 //! `r_sense`, nearest first, evenly subsampled to `n_cells` when there are more (relative positions); zero
@@ -16,9 +16,7 @@
 //! Reward 1 iff (1) inside, (2) none of the `n_neighbours` nearest robots is closer than `r_avoid`, (3) the
 //! mean-shift condition `|sum rho_k (g_k - p) / sum rho_k| <= delta` over the unoccupied cells `g_k` within
 //! `r_sense`, `rho_k = (1 + cos(pi d_k / r_sense)) / 2`, which holds when no unoccupied cell is in range.
-//! Optional terms (world settings, not the paper's): potential-based shaping, a spacing cost, a team share
-//! of the reward, and a difference reward (the robot's own contribution to the coverage: the cells only
-//! it occupies).
+//! Terms beyond the paper's reward are the world's `[[task.reward]]` list ([`super::reward`]).
 
 use super::layout::ObsLayout;
 use super::shape::{PlacedShape, RandomPlacement, Shape, ShapePlacement};
@@ -93,95 +91,47 @@ pub struct AssemblySpec {
     /// Desired spacing in m (default: computed from the shape and the number of robots).
     #[serde(default)]
     pub r_avoid: Option<f64>,
-    /// Weight of a potential-based shaping term (Ng et al. 1999) added to the reward,
-    /// `shaping_gamma * phi(s') - phi(s)` with `phi = -shaping * (distance outside the shape)`; 0 (the
-    /// default) is the paper's reward. Potential-based shaping leaves the optimal policies unchanged.
+    /// Terms added to the paper's reward, folded in list order ([`super::reward`]); empty: the paper's.
     #[serde(default)]
-    pub shaping: f64,
-    /// Discount of the shaping term (the training discount).
-    #[serde(default = "default_shaping_gamma")]
-    pub shaping_gamma: f64,
-    /// Weight of a second potential term, for the spacing of reward condition (2):
-    /// `phi -= spacing_shaping * sum_j max(0, r_avoid - d_j)` over the `n_neighbours` nearest robots
-    /// within `r_sense` (metres of intrusion). 0 (the default): none. Discounted by `shaping_gamma` as
-    /// the first term; it too leaves the optimal policies unchanged.
-    #[serde(default)]
-    pub spacing_shaping: f64,
-    /// A cost per step of `spacing_cost` times the robot's intrusion (see `spacing_shaping`), subtracted
-    /// from the reward. Unlike the potential terms it changes the task: a robot pays for every step it
-    /// spends closer than r_avoid to a neighbour, inside the shape or not. 0 (the default): none.
-    #[serde(default)]
-    pub spacing_cost: f64,
-    /// Share `w` in [0, 1] of the paper's 0/1 reward replaced by its mean over the team:
-    /// `r_i = (1 - w) r_i + w mean_j r_j`, before any shaping or cost is added. 0 (the default): the
-    /// paper's individual reward; 1: every robot earns the fraction of robots that meet the three
-    /// conditions, so a robot that crowds another loses its reward as much as the other does.
-    #[serde(default)]
-    pub team_reward: f64,
-    /// Weight `w` of a difference reward for the team's coverage (Wolpert and Tumer's `G(z) - G(z_-i)`):
-    /// `w` times the cells the robot occupies that no other robot occupies, per cell a lone robot can
-    /// occupy (`pi (occupancy_factor r_avoid)^2 / l_cell^2`), added every step. Coverage is the sum of
-    /// these over the robots plus the cells shared, so a robot earns it by covering cells no one else
-    /// does: by entering the shape and by keeping its disc off the others'. 0 (the default): none.
-    #[serde(default)]
-    pub difference_reward: f64,
-    /// Weight `w` of a difference reward for reward condition (2), the paper's crowding test
-    /// (Wolpert and Tumer's `G(z) - G(z_-i)` of the team's 0/1 reward over condition (2), conditions (1)
-    /// and (3) held as they are): every step a robot pays `w` for each robot it alone keeps from the
-    /// reward, one that is inside, meets the mean-shift condition and has this robot as the only one of
-    /// its `n_neighbours` nearest closer than `r_avoid` ([`Assembly::sole_intruder`]). Without the payer
-    /// that robot would earn 1, so crowding it costs the team exactly what it costs the payer.
-    /// 0 (the default): none.
-    #[serde(default)]
-    pub crowding_difference: f64,
-    /// Gain of an avoidance reflex, part of the robot's dynamics rather than of its policy (as the
-    /// low-level collision avoidance of real swarm robots, or a safety filter under a learned policy):
-    /// before every step each robot's action gets `reflex_gain * sum_j (R - d_ij) / R * u_ji` added over
-    /// the team's robots closer than `R = reflex_range * r_avoid`, `u_ji` the unit vector from `j` to `i`,
-    /// in action units (1 is the full force), then clipped to the action box. A policy trained with it
-    /// learns on top of it; observations and stored actions are the policy's own. 0 (the default): none.
-    #[serde(default)]
-    pub reflex_gain: f64,
-    /// Range of the avoidance reflex as a multiple of `r_avoid`, in (0, 2]. Default 1.1.
-    #[serde(default = "default_reflex_range")]
-    pub reflex_range: f64,
-    /// Range of a safety shield, a multiple of `r_avoid` in [0, 2]; 0 (the default): none. Like the reflex
-    /// it is part of the robots' dynamics, not of their policy (a safety filter or barrier certificate of
-    /// the kind real swarms run under a learned controller), but it changes an action only where needed:
-    /// before every step each holonomic robot's next position is predicted from its action, and the
-    /// predictions are moved, by alternating projections, the least they must so that every pair of the
-    /// team ends the step at least `R = shield_range * r_avoid` apart (a pair already closer than `R` must
-    /// close half its shortfall) plus the distance full force and drag need to stop the pair from the
-    /// closing speed it is left with, each robot staying within what its force box and speed cap reach. The
-    /// actions are then the forces that reach the moved predictions ([`Assembly::shield`]). It looks one
-    /// step ahead: where the force box cannot stop a pair (a robot squeezed between neighbours or pinned
-    /// at a wall), the pair ends a little inside the range. Observations and stored actions stay the
-    /// policy's own.
-    #[serde(default)]
-    pub shield_range: f64,
-    /// A cost per step of `shield_cost` times how far the shield moved the robot's action (the Euclidean
-    /// norm of the change, in action units: pushing at full force straight into a neighbour the shield
-    /// stops costs about `shield_cost`), subtracted from the reward: a shield with punishment (Alshiekh
-    /// et al. 2018). Under a shield a robot that presses into its neighbours loses nothing by the 0/1
-    /// reward, since the shield keeps it spaced; this cost tells the critic (and the actor) which actions
-    /// the shield had to correct. 0 (the default): none. Needs `shield_range > 0`.
-    #[serde(default)]
-    pub shield_cost: f64,
-    /// Append to the observation the position, relative to the observer, of the centroid of its Voronoi
-    /// cell in the shape: the shape's cell centres within `r_sense`, occupied or not, that no robot of its
-    /// team within `2 r_sense` is nearer to (group `centroid`, 2 values, zero when there is none). It is
-    /// what the Lloyd term of the mean-shift rule steers by ([`Assembly::voronoi_centroid`]). False (the
-    /// default): the paper's observation.
-    #[serde(default)]
-    pub centroid_obs: bool,
+    pub reward: Vec<super::reward::TermSpec>,
+    /// Values appended to the paper's observation, in list order (one name or a list); empty: the
+    /// paper's observation.
+    #[serde(default, deserialize_with = "one_or_many")]
+    pub observe_extra: Vec<ObserveExtra>,
 }
 
-fn default_reflex_range() -> f64 {
-    1.1
+/// An extra observation of `[task] observe_extra`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserveExtra {
+    /// The position, relative to the observer, of the centroid of its Voronoi cell in the shape: the
+    /// shape's cell centres within `r_sense`, occupied or not, that no robot of its team within
+    /// `2 r_sense` is nearer to (group `centroid`, 2 values, zero when there is none). It is what the
+    /// Lloyd term of the mean-shift rule steers by ([`Assembly::voronoi_centroid`]).
+    VoronoiCentroid,
 }
 
-fn default_shaping_gamma() -> f64 {
-    0.99
+/// A list, or one entry written bare (`--set task.observe_extra=voronoi_centroid`).
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<ObserveExtra>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(ObserveExtra),
+        Many(Vec<ObserveExtra>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(x) => vec![x],
+        OneOrMany::Many(v) => v,
+    })
+}
+
+impl ObserveExtra {
+    /// How many values it appends.
+    pub fn width(self) -> usize {
+        match self {
+            ObserveExtra::VoronoiCentroid => 2,
+        }
+    }
 }
 
 fn default_max_rotation() -> f64 {
@@ -264,53 +214,21 @@ impl Assembly {
             ("occupancy_factor", spec.occupancy_factor),
             ("max_offset", spec.max_offset),
             ("max_rotation", spec.max_rotation),
-            ("spacing_shaping", spec.spacing_shaping),
-            ("spacing_cost", spec.spacing_cost),
-            ("shaping", spec.shaping),
-            ("difference_reward", spec.difference_reward),
-            ("crowding_difference", spec.crowding_difference),
-            ("reflex_gain", spec.reflex_gain),
-            ("shield_cost", spec.shield_cost),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, format!("must be finite and >= 0, got {v}")));
             }
         }
-        if !(spec.shaping_gamma.is_finite() && (0.0..=1.0).contains(&spec.shaping_gamma)) {
-            return Err(bad(
-                "shaping_gamma",
-                format!("must be in [0, 1], got {}", spec.shaping_gamma),
-            ));
-        }
-        if !(spec.shield_range.is_finite() && (0.0..=2.0).contains(&spec.shield_range)) {
-            return Err(bad(
-                "shield_range",
-                format!("must be in [0, 2], got {}", spec.shield_range),
-            ));
-        }
-        if spec.shield_cost != 0.0 && spec.shield_range == 0.0 {
-            return Err(bad(
-                "shield_cost",
-                format!(
-                    "is {} but there is no shield (shield_range = 0): the cost would never apply",
-                    spec.shield_cost
-                ),
-            ));
-        }
-        if !(spec.reflex_range.is_finite() && spec.reflex_range > 0.0 && spec.reflex_range <= 2.0) {
-            return Err(bad(
-                "reflex_range",
-                format!("must be in (0, 2], got {}", spec.reflex_range),
-            ));
-        }
         if spec.episode_steps == 0 {
             return Err(bad("episode_steps", "must be > 0".into()));
         }
-        if !(spec.team_reward.is_finite() && (0.0..=1.0).contains(&spec.team_reward)) {
-            return Err(bad(
-                "team_reward",
-                format!("must be in [0, 1], got {}", spec.team_reward),
-            ));
+        for (k, t) in spec.reward.iter().enumerate() {
+            t.check(k, &spec.reward, world_file)?;
+        }
+        for (k, x) in spec.observe_extra.iter().enumerate() {
+            if spec.observe_extra[..k].contains(x) {
+                return Err(bad("observe_extra", format!("{x:?} listed twice")));
+            }
         }
         if let Some(r) = spec.r_avoid {
             if !(r.is_finite() && r > 0.0) {
@@ -548,7 +466,7 @@ impl Assembly {
                 "unoccupied cell positions",
             );
         }
-        if self.spec.centroid_obs {
+        if self.spec.observe_extra.contains(&ObserveExtra::VoronoiCentroid) {
             l.push("centroid", &["dx", "dy"], "Voronoi centroid position");
         }
         l.encode("relative_position", "world frame");
@@ -565,7 +483,7 @@ impl Assembly {
             .as_str(),
         );
         l.encode("cells", format!("unoccupied cells within {} m, nearest first, evenly subsampled to {}; occupancy within {} r_avoid", self.spec.r_sense, self.spec.n_cells, self.spec.occupancy_factor).as_str());
-        if self.spec.centroid_obs {
+        if self.spec.observe_extra.contains(&ObserveExtra::VoronoiCentroid) {
             l.encode(
                 "centroid",
                 format!(
@@ -584,7 +502,7 @@ impl Assembly {
     pub fn obs_len(&self) -> usize {
         8 + 4 * self.spec.n_neighbours
             + 2 * self.spec.n_cells
-            + 2 * usize::from(self.spec.centroid_obs)
+            + self.spec.observe_extra.iter().map(|x| x.width()).sum::<usize>()
     }
 
     /// The centroid of the shape's cell centres within `r_sense` of `p` that none of the robots at `others`
@@ -701,7 +619,7 @@ impl Assembly {
             out[at + 2 * k] = (g[0] - o.pos[0]) as f32;
             out[at + 2 * k + 1] = (g[1] - o.pos[1]) as f32;
         }
-        if self.spec.centroid_obs {
+        if self.spec.observe_extra.contains(&ObserveExtra::VoronoiCentroid) {
             view.nearest(
                 o.pos,
                 Some(o.team),
@@ -725,25 +643,8 @@ impl Assembly {
         }
     }
 
-    /// Whether the reward is shaped (either potential term has a weight).
-    pub fn shaped(&self) -> bool {
-        self.spec.shaping != 0.0 || self.spec.spacing_shaping != 0.0
-    }
-
-    /// The shaping potential of observer `o`: `-shaping` times its distance outside the shape (0 inside),
-    /// minus `spacing_shaping` times its [`Self::intrusion`].
-    pub fn potential(&self, view: &View, o: &Observer, scratch: &mut Scratch) -> f64 {
-        self.potential_with(
-            self.spec.shaping,
-            self.spec.spacing_shaping,
-            view,
-            o,
-            scratch,
-        )
-    }
-
-    /// [`Self::potential`] with the weights `shaping` and `spacing` given (e.g. those a critic was
-    /// trained with).
+    /// The shaping potential of observer `o` ([`super::reward`]'s `potential` term): `-shaping` times
+    /// its distance outside the shape (0 inside), minus `spacing` times its [`Self::intrusion`].
     pub fn potential_with(
         &self,
         shaping: f64,
@@ -868,189 +769,6 @@ impl Assembly {
         }
     }
 
-    /// Add the avoidance reflex ([`AssemblySpec::reflex_gain`]) to `actions` (one per agent of `view`,
-    /// in action units) and clip them to the action box.
-    pub fn reflex(&self, view: &View, actions: &mut [[f64; 2]]) {
-        let range = self.spec.reflex_range * self.r_avoid;
-        for (i, act) in actions.iter_mut().enumerate() {
-            let p = view.positions[i];
-            let mut push = [0.0f64; 2];
-            for (j, &q) in view.positions.iter().enumerate() {
-                if j == i || view.teams[j] != view.teams[i] {
-                    continue;
-                }
-                let d = view.arena.delta(q, p);
-                let dist = d[0].hypot(d[1]);
-                if dist > 1e-9 && dist < range {
-                    let w = self.spec.reflex_gain * (range - dist) / (range * dist);
-                    push[0] += w * d[0];
-                    push[1] += w * d[1];
-                }
-            }
-            for c in 0..2 {
-                act[c] = (act[c] + push[c]).clamp(-1.0, 1.0);
-            }
-        }
-    }
-
-    /// Apply the safety shield ([`AssemblySpec::shield_range`]) to `actions` (one per agent of `sim`, in
-    /// action units), whose team indices are `teams`. Robots that are not holonomic, and robots whose
-    /// prediction no pair moves, keep their actions bit for bit. The prediction is exact for one substep
-    /// (`v' = clip(v + (f - drag v) dt / m)`, `x' = x + v' dt`, a walled arena's walls stopping the body,
-    /// other contacts aside); with more substeps it is that of one step of `dt`.
-    pub fn shield(
-        &self,
-        sim: &crate::sim::Sim,
-        teams: &[usize],
-        actions: &mut [[f64; 2]],
-        scratch: &mut ShieldScratch,
-    ) {
-        /// Gauss-Seidel sweeps over the pairs.
-        const SWEEPS: usize = 10;
-        let range = self.spec.shield_range * self.r_avoid;
-        let dt = sim.physics().dt;
-        let (pos, vel, agents, arena) =
-            (sim.positions(), sim.velocities(), sim.agents(), sim.arena());
-        let n = actions.len().min(agents.len());
-        let ShieldScratch {
-            step,
-            lo,
-            hi,
-            pairs,
-            moved,
-            near,
-        } = scratch;
-        // per robot: its predicted displacement and the box of displacements it can reach
-        for v in [&mut *step, &mut *lo, &mut *hi] {
-            v.clear();
-            v.resize(n, [0.0; 2]);
-        }
-        let shielded = |i: usize| agents[i].robot.drive == crate::robot::Drive::Holonomic;
-        for i in (0..n).filter(|&i| shielded(i)) {
-            let r = &agents[i].robot;
-            for c in 0..2 {
-                let next = |a: f64| r.next_velocity(vel[i][c], r.max_force * a, dt) * dt;
-                let (mut a, mut b) = (next(-1.0), next(1.0));
-                // a wall stops the robot where its body meets it
-                if let crate::world::Arena::Walled { half_width } = arena {
-                    let room = half_width - r.radius;
-                    let (wa, wb) = (a.max(-room - pos[i][c]), b.min(room - pos[i][c]));
-                    (a, b) = if wa <= wb {
-                        (wa, wb)
-                    } else if wb < a {
-                        (a, a)
-                    } else {
-                        (b, b)
-                    };
-                }
-                lo[i][c] = a;
-                hi[i][c] = b;
-                step[i][c] = next(actions[i][c].clamp(-1.0, 1.0)).clamp(a, b);
-            }
-        }
-        // how far a robot moving at `v` along a line travels before full force and drag stop it (a robot
-        // without force cannot be steered: its box is one point, and it adds no braking distance)
-        let brake = |i: usize, v: f64| {
-            let r = &agents[i].robot;
-            if v <= 0.0 || r.max_force <= 0.0 {
-                return 0.0;
-            }
-            if r.drag <= 0.0 {
-                return v * v * r.mass / (2.0 * r.max_force);
-            }
-            let terminal = r.max_force / r.drag;
-            (v - terminal * (v / terminal).ln_1p()) * r.mass / r.drag
-        };
-        // the furthest a robot can move this step, and then brake
-        let span = |k: usize| {
-            let step = (0..2)
-                .map(|c| lo[k][c].abs().max(hi[k][c].abs()))
-                .fold(0.0, f64::hypot);
-            step + brake(k, step / dt)
-        };
-        let widest = (0..n)
-            .filter(|&i| shielded(i))
-            .map(span)
-            .fold(0.0, f64::max);
-        // candidates from a cell grid (a little wider than any pair's reach, so that rounding loses none),
-        // in the order of the pair loop: by `i`, then by `j`
-        near.build_at(
-            arena,
-            &pos[..n],
-            (range + 2.0 * widest) * (1.0 + 1e-9) + 1e-12,
-        );
-        // the pairs that can end the step closer than the range or unable to stop before it, with their
-        // required distance
-        pairs.clear();
-        for i in (0..n).filter(|&i| shielded(i)) {
-            for j in near
-                .of(i)
-                .iter()
-                .map(|nb| nb.j as usize)
-                .filter(|&j| j > i && shielded(j) && teams[j] == teams[i])
-            {
-                let d = arena.delta(pos[j], pos[i]);
-                let dist = d[0].hypot(d[1]);
-                if dist < range + span(i) + span(j) {
-                    let need = if dist >= range {
-                        range
-                    } else {
-                        dist + 0.5 * (range - dist)
-                    };
-                    pairs.push((i, j, d, need));
-                }
-            }
-        }
-        moved.clear();
-        moved.resize(n, false);
-        for _ in 0..SWEEPS {
-            let mut any = false;
-            for &(i, j, d, need) in pairs.iter() {
-                let rel = [
-                    d[0] + step[i][0] - step[j][0],
-                    d[1] + step[i][1] - step[j][1],
-                ];
-                let dist = rel[0].hypot(rel[1]);
-                // the pair must also be able to stop by the next step's end: add both braking distances
-                // at the closing speed the step leaves them with, shared equally
-                let closing = if dist > 1e-12 {
-                    -(rel[0] * (step[i][0] - step[j][0]) + rel[1] * (step[i][1] - step[j][1]))
-                        / (dist * dt)
-                } else {
-                    0.0
-                };
-                let need = need + brake(i, 0.5 * closing) + brake(j, 0.5 * closing);
-                if dist >= need {
-                    continue;
-                }
-                let u = if dist > 1e-12 {
-                    [rel[0] / dist, rel[1] / dist]
-                } else {
-                    let dd = d[0].hypot(d[1]).max(1e-12);
-                    [d[0] / dd, d[1] / dd]
-                };
-                let half = 0.5 * (need - dist);
-                for c in 0..2 {
-                    step[i][c] = (step[i][c] + half * u[c]).clamp(lo[i][c], hi[i][c]);
-                    step[j][c] = (step[j][c] - half * u[c]).clamp(lo[j][c], hi[j][c]);
-                }
-                moved[i] = true;
-                moved[j] = true;
-                any = true;
-            }
-            if !any {
-                break;
-            }
-        }
-        for i in (0..n).filter(|&i| moved[i]) {
-            for c in 0..2 {
-                actions[i][c] = agents[i]
-                    .robot
-                    .action_to_reach(vel[i][c], step[i][c] / dt, dt);
-            }
-        }
-    }
-
     /// The metrics of [`METRICS`], into `out`.
     pub fn metrics(&self, view: &View, contacts: &Contacts, out: &mut Vec<f64>) {
         out.clear();
@@ -1097,17 +815,6 @@ impl Assembly {
             area_cov,
         ]);
     }
-}
-
-/// Reusable buffers of [`Assembly::shield`].
-#[derive(Debug, Default, Clone)]
-pub struct ShieldScratch {
-    step: Vec<[f64; 2]>,
-    lo: Vec<[f64; 2]>,
-    hi: Vec<[f64; 2]>,
-    pairs: Vec<(usize, usize, [f64; 2], f64)>,
-    moved: Vec<bool>,
-    near: crate::spatial::Neighbours,
 }
 
 /// Reusable buffers of the assembly observation.

@@ -9,10 +9,13 @@
 
 pub mod assembly;
 pub mod layout;
+pub mod migrate;
 pub mod packing;
 pub mod pursuit;
+pub mod reward;
 pub mod shape;
 
+use crate::dynamics::{ActionFilter, DynamicsSpec, FilterContext};
 use crate::error::{Error, Result};
 use crate::robot::Drive;
 use crate::sim::{Contacts, Sim, SimState};
@@ -20,8 +23,9 @@ use crate::world::World;
 use layout::{ActionLayout, ObsLayout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use crate::spatial::{Observer, View};
+use reward::{FilterTrace, RewardTerm, TermContext};
+use serde::{Deserialize, Serialize};
 
 /// The `[task]` section of a world file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,6 +35,73 @@ pub enum TaskSpec {
     Assembly(assembly::AssemblySpec),
     /// Predator-prey pursuit-evasion.
     Pursuit(pursuit::PursuitSpec),
+}
+
+impl TaskSpec {
+    /// The `[task]` table of `world`, parsed (`None`: a world without a task). An old flat key is refused
+    /// with its new form named ([`migrate`]); other errors name the world file, the key and, where the
+    /// table is as the file has it, the line.
+    pub fn of(world: &World) -> Result<Option<TaskSpec>> {
+        let Some(t) = &world.spec.task else {
+            return Ok(None);
+        };
+        migrate::refuse_moved_keys(t, &world.file, &world.text)?;
+        toml::Value::Table(t.clone())
+            .try_into()
+            .map(Some)
+            .map_err(|e: toml::de::Error| {
+                /// The file's `[task]` table read from its text, whose errors have lines.
+                #[derive(Deserialize)]
+                struct Section {
+                    #[serde(default)]
+                    #[allow(dead_code)]
+                    task: Option<TaskSpec>,
+                }
+                match toml::from_str::<Section>(&world.text) {
+                    Err(located) => crate::io::toml_error(&world.file, &world.text, &located),
+                    Ok(_) => {
+                        let msg = e.message().trim().to_string();
+                        let key = msg
+                            .split('`')
+                            .nth(1)
+                            .map_or("task".to_string(), str::to_string);
+                        Error::input(&world.file, "task", key, msg)
+                    }
+                }
+            })
+    }
+
+    /// The reward terms it lists.
+    pub fn reward(&self) -> &[reward::TermSpec] {
+        match self {
+            TaskSpec::Assembly(a) => &a.reward,
+            TaskSpec::Pursuit(p) => &p.reward,
+        }
+    }
+
+    /// Set the episode length.
+    pub fn set_episode_steps(&mut self, steps: u64) {
+        match self {
+            TaskSpec::Assembly(a) => a.episode_steps = steps,
+            TaskSpec::Pursuit(p) => p.episode_steps = steps,
+        }
+    }
+}
+
+/// A world's modifiers as written: its reward terms, action filters and extra observations, for a model
+/// card (empty lists: the paper's task).
+pub fn modifiers_card(world: &World) -> Result<serde_json::Value> {
+    let spec = TaskSpec::of(world)?;
+    let dynamics = DynamicsSpec::of(world)?;
+    let observe_extra = match &spec {
+        Some(TaskSpec::Assembly(a)) => a.observe_extra.clone(),
+        _ => Vec::new(),
+    };
+    Ok(serde_json::json!({
+        "reward": spec.as_ref().map_or(&[][..], |s| s.reward()),
+        "filters": dynamics.filter,
+        "observe_extra": observe_extra,
+    }))
 }
 
 /// A task bound to one environment.
@@ -156,7 +227,6 @@ pub struct StepInfo {
 #[derive(Debug, Default, Clone)]
 pub struct Scratch {
     asm: assembly::Scratch,
-    shield: assembly::ShieldScratch,
 }
 
 /// One environment: a world, its simulation and its task.
@@ -173,13 +243,14 @@ pub struct Env {
     noise_rng: ChaCha8Rng,
     actions: Vec<[f64; 2]>,
     rewards: Vec<f64>,
-    potentials: Vec<f64>,
-    prev_potentials: Vec<f64>,
-    /// Per-robot crowding-difference payments of the step (assembly).
-    penalty: Vec<f64>,
-    /// The actions of the step as the shield got them, before it moved any (assembly with a
-    /// `shield_cost`).
-    shield_given: Vec<[f64; 2]>,
+    /// The `[[dynamics.filter]]` list, applied in order before every step.
+    filters: Vec<Box<dyn ActionFilter>>,
+    /// Per filter: whether a reward term reads its input and output (then kept in `traces`).
+    traced: Vec<bool>,
+    /// The traced filters' actions of the last step.
+    traces: Vec<FilterTrace>,
+    /// The `[[task.reward]]` list, folded in order after the paper's reward.
+    terms: Vec<Box<dyn RewardTerm>>,
     scratch: Scratch,
 }
 
@@ -198,7 +269,10 @@ impl Env {
     /// An environment of `world`, reset with `seed` (a world without a `[task]` section gets [`Task::Free`]).
     pub fn new(world: &World, seed: u64) -> Result<Env> {
         let n: usize = world.agent_count();
-        let task = match world.spec.task.clone() {
+        let spec = TaskSpec::of(world)?;
+        let dynamics = DynamicsSpec::of(world)?;
+        let terms_spec = spec.as_ref().map(|s| s.reward().to_vec()).unwrap_or_default();
+        let task = match spec {
             None => Task::Free,
             Some(TaskSpec::Assembly(s)) => {
                 if world.arena().is_torus() {
@@ -277,6 +351,13 @@ impl Env {
                 Task::Free => ObsLayout::new("free", t),
             })
             .collect();
+        let filters = dynamics.build(matches!(task, Task::Assembly(_)), &world.file)?;
+        reward::check_task(&terms_spec, task.name(), dynamics.has("shield"), &world.file)?;
+        let terms: Vec<Box<dyn RewardTerm>> = terms_spec.iter().map(|t| t.build(n)).collect();
+        let traced = filters
+            .iter()
+            .map(|f| terms.iter().any(|t| t.traces() == Some(f.kind())))
+            .collect();
         let sim = Sim::new(world, seed)?;
         let mut env = Env {
             world: world.clone(),
@@ -291,10 +372,10 @@ impl Env {
             noise_rng: ChaCha8Rng::seed_from_u64(seed),
             actions: vec![[0.0; 2]; n],
             rewards: vec![0.0; n],
-            potentials: vec![0.0; n],
-            prev_potentials: vec![0.0; n],
-            penalty: Vec::new(),
-            shield_given: Vec::new(),
+            filters,
+            traced,
+            traces: Vec::new(),
+            terms,
             scratch: Scratch::default(),
         };
         env.reset(seed)?;
@@ -327,11 +408,18 @@ impl Env {
     fn refresh(&mut self) {
         if let Task::Assembly(a) = &mut self.task {
             a.update_occupancy(self.sim.positions());
-            if a.shaped() {
-                let view = live_view(&self.sim, &self.teams);
-                for (i, phi) in self.potentials.iter_mut().enumerate() {
-                    *phi = a.potential(&view, &view.observer(i), &mut self.scratch.asm);
-                }
+        }
+        if !self.terms.is_empty() {
+            let view = live_view(&self.sim, &self.teams);
+            let mut ctx = TermContext {
+                task: &self.task,
+                view: &view,
+                members: &self.members,
+                traces: &self.traces,
+                scratch: &mut self.scratch.asm,
+            };
+            for t in &mut self.terms {
+                t.on_state(&mut ctx);
             }
         }
     }
@@ -533,85 +621,54 @@ impl Env {
                 self.actions[i] = [a[2 * k] as f64, a[2 * k + 1] as f64];
             }
         }
-        if let Task::Assembly(a) = &self.task {
-            if a.spec.reflex_gain != 0.0 {
-                a.reflex(&live_view(&self.sim, &self.teams), &mut self.actions);
-            }
-            if a.spec.shield_range != 0.0 {
-                // the actions the shield is given, for its cost
-                if a.spec.shield_cost != 0.0 {
-                    self.shield_given.clone_from(&self.actions);
-                }
-                a.shield(
-                    &self.sim,
-                    &self.teams,
-                    &mut self.actions,
-                    &mut self.scratch.shield,
-                );
+        self.traces.clear();
+        // the length scale of this episode's shape (a randomised shape changes it at every reset)
+        let spacing = match &self.task {
+            Task::Assembly(a) => a.r_avoid(),
+            Task::Pursuit(_) | Task::Free => 0.0,
+        };
+        let ctx = FilterContext {
+            sim: &self.sim,
+            teams: &self.teams,
+            spacing,
+        };
+        for (f, &traced) in self.filters.iter_mut().zip(&self.traced) {
+            let input = traced.then(|| self.actions.clone());
+            f.apply(&ctx, &mut self.actions);
+            if let Some(input) = input {
+                self.traces.push(FilterTrace {
+                    kind: f.kind(),
+                    input,
+                    output: self.actions.clone(),
+                });
             }
         }
         let contacts = self.sim.step(&self.actions)?.clone();
-        std::mem::swap(&mut self.potentials, &mut self.prev_potentials);
+        for t in &mut self.terms {
+            t.before_step();
+        }
         self.refresh();
+        // the paper's reward, then the world's terms in list order
         self.rewards.fill(0.0);
+        let view = live_view(&self.sim, &self.teams);
         match &self.task {
             Task::Pursuit(p) => p.rewards(&self.teams, &self.actions, &contacts, &mut self.rewards),
             Task::Assembly(a) => {
-                let view = live_view(&self.sim, &self.teams);
-                let crowding = a.spec.crowding_difference;
-                self.penalty.clear();
-                self.penalty.resize(self.rewards.len(), 0.0);
                 for (i, r) in self.rewards.iter_mut().enumerate() {
-                    let o = view.observer(i);
-                    if crowding != 0.0 {
-                        // who alone keeps whom from the reward, before any share or term is added
-                        let (reward, sole) = a.reward_and_sole_intruder(
-                            &view,
-                            &o,
-                            a.occupied(),
-                            &mut self.scratch.asm,
-                        );
-                        *r = reward;
-                        if let Some(k) = sole {
-                            self.penalty[k] += crowding;
-                        }
-                    } else {
-                        *r = a.reward(&view, &o, a.occupied(), &mut self.scratch.asm);
-                    }
-                }
-                let w = a.spec.team_reward;
-                if w != 0.0 {
-                    for m in self.members.iter().filter(|m| !m.is_empty()) {
-                        let mean = m.iter().map(|&i| self.rewards[i]).sum::<f64>() / m.len() as f64;
-                        for &i in m {
-                            self.rewards[i] = (1.0 - w) * self.rewards[i] + w * mean;
-                        }
-                    }
-                }
-                for (i, (r, (phi, old))) in self
-                    .rewards
-                    .iter_mut()
-                    .zip(self.potentials.iter().zip(&self.prev_potentials))
-                    .enumerate()
-                {
-                    if a.shaped() {
-                        *r += a.spec.shaping_gamma * phi - old;
-                    }
-                    if a.spec.difference_reward != 0.0 {
-                        *r += a.spec.difference_reward * a.own_coverage(view.positions[i]);
-                    }
-                    if a.spec.spacing_cost != 0.0 {
-                        *r -= a.spec.spacing_cost
-                            * a.intrusion(&view, &view.observer(i), &mut self.scratch.asm);
-                    }
-                    *r -= self.penalty[i];
-                    if a.spec.shield_cost != 0.0 {
-                        let (g, d) = (self.shield_given[i], self.actions[i]);
-                        *r -= a.spec.shield_cost * (d[0] - g[0]).hypot(d[1] - g[1]);
-                    }
+                    *r = a.reward(&view, &view.observer(i), a.occupied(), &mut self.scratch.asm);
                 }
             }
             Task::Free => {}
+        }
+        let mut ctx = TermContext {
+            task: &self.task,
+            view: &view,
+            members: &self.members,
+            traces: &self.traces,
+            scratch: &mut self.scratch.asm,
+        };
+        for t in &mut self.terms {
+            t.fold(&mut ctx, &mut self.rewards);
         }
         let rewards = self
             .members

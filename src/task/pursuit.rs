@@ -42,6 +42,9 @@ pub struct PursuitSpec {
     pub wall_penalty: f64,
     /// The frame of the observation's vectors: `world` (PAPER-SPEC, the reference code) or `body`.
     pub frame: Frame,
+    /// Terms added to the paper's reward, folded in list order ([`super::reward`]; a pursuit world takes
+    /// only the `team` term); empty: the paper's reward.
+    pub reward: Vec<super::reward::TermSpec>,
 }
 
 /// The frame the pursuit observation's vectors are written in.
@@ -71,6 +74,7 @@ impl Default for PursuitSpec {
             energy_turn: 0.1,
             wall_penalty: 0.1,
             frame: Frame::World,
+            reward: Vec::new(),
         }
     }
 }

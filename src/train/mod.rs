@@ -356,10 +356,8 @@ impl Trainer {
         };
         let mut world = World::load(&world_path)?;
         if let Some(steps) = cfg.episode_steps {
-            match &mut world.spec.task {
-                Some(crate::task::TaskSpec::Assembly(a)) => a.episode_steps = steps,
-                Some(crate::task::TaskSpec::Pursuit(p)) => p.episode_steps = steps,
-                None => {}
+            if let Some(t) = world.spec.task.as_mut() {
+                t.insert("episode_steps".into(), toml::Value::Integer(steps as i64));
             }
         }
         let bad = |field: &str, msg: String| Error::input(config_path, "train", field, msg);
@@ -987,52 +985,9 @@ impl Trainer {
             }
             teams.insert(name.clone(), entry);
         }
-        let asm = match &self.world.spec.task {
-            Some(crate::task::TaskSpec::Assembly(a)) => Some(a),
-            _ => None,
-        };
-        let null = serde_json::Value::Null;
-        let shaping = asm
-            .filter(|a| a.shaping != 0.0 || a.spacing_shaping != 0.0)
-            .map_or(null.clone(), |a| {
-                serde_json::json!({"kind": "potential",
-                    "potential": "-weight * distance outside the shape - spacing_weight * sum over the nearest neighbours of max(0, r_avoid - distance)",
-                    "weight": a.shaping, "spacing_weight": a.spacing_shaping, "gamma": a.shaping_gamma})
-            });
-        let cost = asm
-            .filter(|a| a.spacing_cost != 0.0 || a.shield_cost != 0.0)
-            .map_or(null.clone(), |a| {
-                serde_json::json!({"kind": "costs per step",
-                    "cost": "-spacing_cost * sum over the nearest neighbours of max(0, r_avoid - distance) - shield_cost * |shielded action - the action before the shield (the policy action after the reflex)|",
-                    "spacing_cost": a.spacing_cost, "shield_cost": a.shield_cost})
-            });
-        let difference = asm
-            .filter(|a| a.difference_reward != 0.0 || a.crowding_difference != 0.0)
-            .map_or(null.clone(), |a| {
-                serde_json::json!({"kind": "difference rewards for the coverage and for the crowding",
-                    "reward": "difference_reward * cells only this robot occupies / cells a lone robot occupies - crowding_difference * robots this robot alone keeps from the 0/1 reward by being closer than r_avoid",
-                    "difference_reward": a.difference_reward,
-                    "crowding_difference": a.crowding_difference})
-            });
-        let dynamics = asm
-            .filter(|a| a.reflex_gain != 0.0 || a.shield_range != 0.0)
-            .map_or(null.clone(), |a| {
-                serde_json::json!({"kind": "avoidance under the policy, part of the robots' dynamics",
-                    "reflex_gain": a.reflex_gain, "reflex_range": a.reflex_range,
-                    "shield_range": a.shield_range})
-            });
-        let team_reward = asm.filter(|a| a.team_reward != 0.0).map_or(null, |a| {
-            serde_json::json!({"kind": "team share of the 0/1 reward",
-                "reward": "(1 - team_reward) * own + team_reward * mean over the team",
-                "team_reward": a.team_reward})
-        });
         let model = serde_json::json!({
-            "format": "swarmlens-model-1",
-            "reward_shaping": shaping,
-            "reward_cost": cost,
-            "reward_team": team_reward,
-            "reward_difference": difference,
-            "dynamics": dynamics,
+            "format": "swarmlens-model-2",
+            "modifiers": crate::task::modifiers_card(&self.world)?,
             "task": env.task().name(),
             "world": crate::io::card_path(&self.world.file),
             "world_hash": self.world.hash,

@@ -1,5 +1,5 @@
-//! Worlds: an arena, the populations that live in it, the physics parameters, a seed and the task's
-//! settings, read from a TOML world file.
+//! Worlds: an arena, the populations that live in it, the physics parameters, a seed, and the task's and
+//! the dynamics' tables, read from a TOML world file.
 //!
 //! ```toml
 //! seed = 7
@@ -18,6 +18,9 @@
 //! ```
 //!
 //! Unknown keys anywhere are errors that name the key. Robot paths are resolved relative to the world file.
+//! The `[task]` and `[dynamics]` tables are kept as data: the task module and the action filters parse
+//! them (`crate::task::TaskSpec::of`, `crate::dynamics::DynamicsSpec::of`), so this module knows nothing
+//! of either beyond the shape of their lists of typed entries ([`TAGGED_LISTS`]).
 
 use crate::error::{Error, Result};
 use crate::robot::{Robot, RobotOverrides, RobotSpec};
@@ -197,10 +200,18 @@ pub struct WorldFile {
     /// The populations, in agent order.
     #[serde(default, rename = "population")]
     pub populations: Vec<Population>,
-    /// Task settings (filled by the task modules).
+    /// The `[task]` table, as written (parsed by the task module).
     #[serde(default)]
-    pub task: Option<crate::task::TaskSpec>,
+    pub task: Option<toml::Table>,
+    /// The `[dynamics]` table, as written (the action filters; parsed by the dynamics module).
+    #[serde(default)]
+    pub dynamics: Option<toml::Table>,
 }
+
+/// The lists of typed entries a world file has, each entry a table told apart by one key: the list's
+/// dotted path and that key. `--set` addresses their entries by that key's value
+/// (`dynamics.filter.shield.range=1.01`, `task.reward.difference=off`).
+pub const TAGGED_LISTS: [(&str, &str); 2] = [("dynamics.filter", "kind"), ("task.reward", "term")];
 
 /// A population with its robot resolved.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -228,6 +239,10 @@ pub struct World {
     pub populations: Vec<ResolvedPopulation>,
     /// Team names, in order of first appearance.
     pub teams: Vec<String>,
+    /// The TOML text the world was read from, after any `--set` edits (empty for a world built from a
+    /// parsed file): errors in the task's and the dynamics' tables are located in it.
+    #[serde(skip)]
+    pub text: String,
 }
 
 impl World {
@@ -239,11 +254,15 @@ impl World {
     }
 
     /// Load a world file with settings overridden, each `KEY=VALUE` (`--set` on the command line): `KEY`
-    /// a dotted path into the file's tables (`task.shield_range`, `physics.dt`; a number picks an entry
-    /// of an array of tables, `population.0.count`), `VALUE` a TOML value (`1.01`, `true`, `"star"`,
-    /// `[0.0, 1.0]`; a bare word is taken as a string). A key must name a setting the file's format has,
-    /// but the file need not set it. The world is then validated as if the file said so. Without
-    /// overrides this is [`Self::load`]; with them the world's hash is that of the edited TOML.
+    /// a dotted path into the file's tables (`physics.dt`, `task.r_sense`; a number picks an entry of an
+    /// array of tables, `population.0.count`), `VALUE` a TOML value (`1.01`, `true`, `"star"`,
+    /// `[0.0, 1.0]`; a bare word is taken as a string). In a list of typed entries ([`TAGGED_LISTS`]) a
+    /// name picks the entry of that kind, added when the list has none: `dynamics.filter.shield.range=1.01`
+    /// adds or changes the shield, `dynamics.filter.shield=off` removes it (`=on` adds it with its
+    /// defaults), `task.reward.difference.weight=0.5` the same for a reward term. A key must name a setting
+    /// the file's format has, but the file need not set it. The world is then validated as if the file
+    /// said so. Without overrides this is [`Self::load`]; with them the world's hash is that of the edited
+    /// TOML.
     pub fn load_with(path: impl AsRef<Path>, sets: &[String]) -> Result<World> {
         let path = path.as_ref();
         if sets.is_empty() {
@@ -266,7 +285,9 @@ impl World {
         let spec: WorldFile =
             toml::from_str(text).map_err(|e| crate::io::toml_error(path, text, &e))?;
         let hash = hex(&Sha256::digest(text.as_bytes()));
-        Self::from_spec(spec, path, hash)
+        let mut world = Self::from_spec(spec, path, hash)?;
+        world.text = text.to_string();
+        Ok(world)
     }
 
     /// Validate a parsed world file and resolve its robots.
@@ -427,6 +448,7 @@ impl World {
             spec,
             populations,
             teams,
+            text: String::new(),
         })
     }
 
@@ -493,9 +515,9 @@ impl World {
 
 /// Apply one `KEY=VALUE` override of [`World::load_with`] to a parsed world file.
 fn apply_set(doc: &mut toml::Table, set: &str) -> std::result::Result<(), String> {
-    let (key, value) = set
-        .split_once('=')
-        .ok_or_else(|| "expected KEY=VALUE, e.g. task.shield_range=1.01".to_string())?;
+    let (key, value) = set.split_once('=').ok_or_else(|| {
+        "expected KEY=VALUE, e.g. dynamics.filter.shield.range=1.01".to_string()
+    })?;
     let (key, value) = (key.trim(), value.trim());
     let value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
@@ -506,6 +528,14 @@ fn apply_set(doc: &mut toml::Table, set: &str) -> std::result::Result<(), String
         return Err(format!("{key:?} is not a dotted key"));
     }
     set_at(doc, &parts, value, "")
+}
+
+/// The key that tells the entries of the list at the dotted path `path` apart, if it is a tagged list.
+fn tag_of(path: &str) -> Option<&'static str> {
+    TAGGED_LISTS
+        .iter()
+        .find(|(p, _)| *p == path)
+        .map(|(_, tag)| *tag)
 }
 
 /// Set `value` at the dotted path `parts` below `table`, whose own path is `prefix`.
@@ -527,33 +557,100 @@ fn set_at(
         table.insert(first.to_string(), value);
         return Ok(());
     }
+    let tag = tag_of(&here);
     if !table.contains_key(first) && rest[0].parse::<usize>().is_ok() {
         return Err(format!("the file has no {here:?} list"));
     }
-    // a table the file leaves to its defaults is created (an unknown one is refused when the world is read)
-    let entry = table
-        .entry(first.to_string())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    // a table the file leaves to its defaults is created (an unknown one is refused when the world is
+    // read); so is a tagged list
+    let entry = table.entry(first.to_string()).or_insert_with(|| match tag {
+        Some(_) => toml::Value::Array(Vec::new()),
+        None => toml::Value::Table(toml::Table::new()),
+    });
     match entry {
         toml::Value::Table(t) => set_at(t, rest, value, &here),
-        toml::Value::Array(items) => {
-            let i: usize = rest[0]
-                .parse()
-                .map_err(|_| format!("{here:?} is a list: give an index, {here}.0.KEY"))?;
-            let n = items.len();
-            let item = items
-                .get_mut(i)
-                .ok_or_else(|| format!("{here:?} has {n} entries, no index {i}"))?;
-            let t = item
-                .as_table_mut()
-                .ok_or_else(|| format!("{here}.{i} is not a table"))?;
-            if rest.len() < 2 {
-                return Err(format!("{here}.{i} needs a key after it"));
+        toml::Value::Array(items) => match (rest[0].parse::<usize>(), tag) {
+            (Ok(i), _) => {
+                let n = items.len();
+                let item = items
+                    .get_mut(i)
+                    .ok_or_else(|| format!("{here:?} has {n} entries, no index {i}"))?;
+                let t = item
+                    .as_table_mut()
+                    .ok_or_else(|| format!("{here}.{i} is not a table"))?;
+                if rest.len() < 2 {
+                    return Err(format!("{here}.{i} needs a key after it"));
+                }
+                set_at(t, &rest[1..], value, &format!("{here}.{i}"))
             }
-            set_at(t, &rest[1..], value, &format!("{here}.{i}"))
-        }
+            (Err(_), Some(tag)) => set_tagged(items, tag, rest, value, &here),
+            (Err(_), None) => Err(format!(
+                "{here:?} is a list: give an index, {here}.0.KEY"
+            )),
+        },
         _ => Err(format!("{here:?} is not a table")),
     }
+}
+
+/// `--set` into the tagged list `items` at `here` whose entries `tag` tells apart: `rest[0]` names the
+/// entry, then a key below it, or nothing with the value `off` (remove it) or `on` (add it).
+fn set_tagged(
+    items: &mut Vec<toml::Value>,
+    tag: &str,
+    rest: &[&str],
+    value: toml::Value,
+    here: &str,
+) -> std::result::Result<(), String> {
+    let name = rest[0];
+    let pos = items
+        .iter()
+        .position(|e| e.get(tag).and_then(|v| v.as_str()) == Some(name));
+    let kinds = || {
+        let k: Vec<&str> = items
+            .iter()
+            .filter_map(|e| e.get(tag).and_then(|v| v.as_str()))
+            .collect();
+        if k.is_empty() {
+            "none".to_string()
+        } else {
+            k.join(", ")
+        }
+    };
+    if rest.len() == 1 {
+        return match (value.as_str(), pos) {
+            (Some("off"), Some(k)) => {
+                items.remove(k);
+                Ok(())
+            }
+            (Some("off"), None) => Err(format!(
+                "{here} has no entry with {tag} = {name:?} to remove (entries: {})",
+                kinds()
+            )),
+            (Some("on"), Some(_)) => Ok(()),
+            (Some("on"), None) => {
+                let mut t = toml::Table::new();
+                t.insert(tag.to_string(), toml::Value::String(name.to_string()));
+                items.push(toml::Value::Table(t));
+                Ok(())
+            }
+            _ => Err(format!(
+                "{here}.{name} takes on or off, or a key after it ({here}.{name}.KEY=VALUE)"
+            )),
+        };
+    }
+    let k = match pos {
+        Some(k) => k,
+        None => {
+            let mut t = toml::Table::new();
+            t.insert(tag.to_string(), toml::Value::String(name.to_string()));
+            items.push(toml::Value::Table(t));
+            items.len() - 1
+        }
+    };
+    let t = items[k]
+        .as_table_mut()
+        .ok_or_else(|| format!("{here}.{name} is not a table"))?;
+    set_at(t, &rest[1..], value, &format!("{here}.{name}"))
 }
 
 fn hex(bytes: &[u8]) -> String {
