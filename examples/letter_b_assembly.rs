@@ -5,7 +5,7 @@ fn main() {
     swarmlens::explain::report::run_example(
         "letter_b_assembly",
         "worlds/letter_b_assembly.toml",
-        &["task.shield_range=1.01"], // the safety shield the shipped model is deployed with
+        &["dynamics.filter.shield.range=1.01"], // the safety shield the shipped model is deployed with
         "models/assembly",
         300,
         &[10, 60, 200],

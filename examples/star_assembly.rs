@@ -6,7 +6,7 @@ fn main() {
     swarmlens::explain::report::run_example(
         "star_assembly",
         "worlds/star_assembly.toml",
-        &["task.shield_range=1.01"], // the safety shield the shipped model is deployed with
+        &["dynamics.filter.shield.range=1.01"], // the safety shield the shipped model is deployed with
         "models/assembly",
         300,
         &[10, 60, 200],

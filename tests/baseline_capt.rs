@@ -14,7 +14,7 @@ use swarmlens::world::World;
 fn star(shield: bool) -> World {
     let path = common::root().join("worlds").join("star_assembly.toml");
     let sets: Vec<String> = if shield {
-        vec!["task.shield_range=1.01".into()]
+        vec!["dynamics.filter.shield.range=1.01".into()]
     } else {
         Vec::new()
     };

@@ -2,7 +2,9 @@
 //! apart, it is deterministic, and bad settings or worlds are clear errors.
 mod common;
 
-use swarmlens::baseline::meanshift::{MeanShift, MeanShiftParams};
+use swarmlens::baseline::meanshift::{
+    LloydTerm, MeanShift, MeanShiftParams, MeanShiftTerm, SiteTerm,
+};
 use swarmlens::baseline::BaselineConfig;
 use swarmlens::control;
 use swarmlens::task::{Env, Task};
@@ -139,12 +141,12 @@ fn the_lloyd_term_moves_a_robot_to_the_centroid_of_its_voronoi_cell() {
         enter: 0.0,
         explore: 0.0,
         avoid: 0.0,
-        lloyd: 2.0,
+        term: vec![MeanShiftTerm::Lloyd(LloydTerm { gain: 2.0 })],
         ..MeanShiftParams::default()
     };
     let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9;
     // alone: the centroid of every cell within r_sense; the term is lloyd * (c - p)
-    let mut ms = MeanShift::new(lloyd);
+    let mut ms = MeanShift::new(lloyd.clone());
     let c = ms.voronoi_centroid(task, p, &[p]).unwrap();
     assert!(close(c, brute(&[])), "{c:?} against {:?}", brute(&[]));
     let v = ms.desired(task, p, &[p]);
@@ -157,11 +159,11 @@ fn the_lloyd_term_moves_a_robot_to_the_centroid_of_its_voronoi_cell() {
     let c2 = ms.voronoi_centroid(task, p, &[p, q]).unwrap();
     assert!(close(c2, brute(&[q])), "{c2:?} against {:?}", brute(&[q]));
     assert!(c2[0] < c[0] - 0.05, "{c2:?} against {c:?} alone");
-    // a robot farther than 2 r_sense changes nothing; off (the default gain) the term is absent
+    // a robot farther than 2 r_sense changes nothing; without the entry the term is absent
     let far = [p[0] + 2.0 * r + 0.01, p[1]];
     assert_eq!(ms.voronoi_centroid(task, p, &[p, far]), Some(c));
     let off = MeanShiftParams {
-        lloyd: 0.0,
+        term: vec![],
         ..lloyd
     };
     assert_eq!(MeanShift::new(off).desired(task, p, &[p, q]), [0.0, 0.0]);
@@ -196,12 +198,15 @@ fn the_site_term_moves_a_robot_off_the_shapes_edge_to_the_free_corner_of_a_trian
         enter: 0.0,
         explore: 0.0,
         avoid: 0.0,
-        site: 4.0,
+        term: vec![MeanShiftTerm::Site(SiteTerm {
+            gain: 4.0,
+            spacing: 1.02,
+        })],
         ..MeanShiftParams::default()
     };
     let close = |x: [f64; 2], y: [f64; 2]| (x[0] - y[0]).abs() < 1e-9 && (x[1] - y[1]).abs() < 1e-9;
-    let mut ms = MeanShift::new(site);
-    let got = ms.best_site(task, p, &[p, a, b]).expect("a site");
+    let mut ms = MeanShift::new(site.clone());
+    let got = ms.best_site(task, p, &[p, a, b], 1.02).expect("a site");
     assert!(close(got, c), "{got:?} against {c:?}");
     let v = ms.desired(task, p, &[p, a, b]);
     assert!(
@@ -212,21 +217,21 @@ fn the_site_term_moves_a_robot_off_the_shapes_edge_to_the_free_corner_of_a_trian
     // the newcomer) is free and covers more than p; alone, a robot has none
     let taken = [c[0] - 0.01, c[1]];
     let team = [p, a, b, taken];
-    let other = ms.best_site(task, p, &team).expect("another site");
+    let other = ms.best_site(task, p, &team, 1.02).expect("another site");
     assert!(!close(other, c));
     let dist = |x: [f64; 2], y: [f64; 2]| (x[0] - y[0]).hypot(x[1] - y[1]);
     assert!(team[1..].iter().all(|&q| dist(q, other) >= 0.999 * sp));
     assert!(task.disc_area(other) > task.disc_area(p));
-    assert_eq!(ms.best_site(task, p, &[p]), None);
+    assert_eq!(ms.best_site(task, p, &[p], 1.02), None);
     // a robot on its triangle's corner in the core, its disc wholly in the shape, stays
     let (a2, b2) = (
         [core[0] + h, core[1] + sp / 2.0],
         [core[0] + h, core[1] - sp / 2.0],
     );
-    assert_eq!(ms.best_site(task, core, &[core, a2, b2]), None);
+    assert_eq!(ms.best_site(task, core, &[core, a2, b2], 1.02), None);
     assert_eq!(ms.desired(task, core, &[core, a2, b2]), [0.0, 0.0]);
-    // off (the default gain) the term is absent
-    let off = MeanShiftParams { site: 0.0, ..site };
+    // without the entry the term is absent
+    let off = MeanShiftParams { term: vec![], ..site };
     assert_eq!(MeanShift::new(off).desired(task, p, &[p, a, b]), [0.0, 0.0]);
 }
 
@@ -247,11 +252,14 @@ fn bad_settings_and_worlds_are_clear_errors() {
     assert!(e.contains("speed"), "{e}");
     let e = bad("[meanshift]\navoid = nan\n");
     assert!(e.contains("avoid"), "{e}");
-    let e = bad("[meanshift]\nlloyd = -1.0\n");
-    assert!(e.contains("[meanshift]") && e.contains("lloyd"), "{e}");
-    let e = bad("[meanshift]\nsite_spacing = 0.9\n");
+    let e = bad("[[meanshift.term]]\nkind = \"lloyd\"\ngain = -1.0\n");
+    assert!(e.contains("meanshift.term[0] (lloyd)") && e.contains("gain"), "{e}");
+    let e = bad("[[meanshift.term]]\nkind = \"site\"\ngain = 1.0\nspacing = 0.9\n");
+    assert!(e.contains("(site)") && e.contains("spacing"), "{e}");
+    // the old flat keys: refused, the new form named
+    let e = bad("[meanshift]\nlloyd = 2.0\n");
     assert!(
-        e.contains("[meanshift]") && e.contains("site_spacing"),
+        e.contains("lloyd") && e.contains("[[meanshift.term]] kind = \"lloyd\", gain = 2.0"),
         "{e}"
     );
     let e = bad("[meanshift]\nstiffness = 1.0\n");

@@ -551,7 +551,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "--world",
             "worlds/star_assembly.toml",
             "--set",
-            "task.shield_range=1.01",
+            "dynamics.filter.shield.range=1.01",
             "--seeds",
             "2",
             "--steps",
@@ -567,7 +567,7 @@ fn explain_commands_write_their_figures_from_the_shipped_models() {
             "critic_step20.png",
         ],
     );
-    assert_eq!(s["set"][0], "task.shield_range=1.01");
+    assert_eq!(s["set"][0], "dynamics.filter.shield.range=1.01");
     assert_eq!(s["world"], "worlds/star_assembly.toml");
     assert_eq!(s["model"], "models/assembly");
     assert_eq!(
@@ -991,18 +991,50 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
         |s: &[&str]| World::load_with(&file, &s.iter().map(|s| s.to_string()).collect::<Vec<_>>());
     // no overrides: the file as it is, hash included
     assert_eq!(set(&[]).unwrap(), plain);
-    // a task setting the file does not mention, a physics value and a population's count
+    // a filter the file does not list, a physics value and a population's count
     let w = set(&[
-        "task.shield_range=1.01",
+        "dynamics.filter.shield.range=1.01",
         "physics.dt = 0.05",
         "population.1.count=4",
     ])
     .unwrap();
-    let Some(swarmlens::task::TaskSpec::Assembly(a)) = &w.spec.task else {
-        panic!("not an assembly world")
-    };
-    assert_eq!(a.shield_range, 1.01);
+    let filters = swarmlens::dynamics::DynamicsSpec::of(&w).unwrap().filter;
+    assert_eq!(
+        filters,
+        [swarmlens::dynamics::FilterSpec::Shield(
+            swarmlens::dynamics::ShieldSpec { range: 1.01 }
+        )]
+    );
     assert_eq!(w.spec.physics.dt, 0.05);
+    // an entry changed and removed by its kind; a reward term added and changed
+    let changed = set(&[
+        "dynamics.filter.shield.range=1.01",
+        "dynamics.filter.shield.range=1.2",
+        "task.reward.difference.weight=0.5",
+    ])
+    .unwrap();
+    assert_eq!(
+        swarmlens::dynamics::DynamicsSpec::of(&changed).unwrap().filter,
+        [swarmlens::dynamics::FilterSpec::Shield(
+            swarmlens::dynamics::ShieldSpec { range: 1.2 }
+        )]
+    );
+    let spec = swarmlens::task::TaskSpec::of(&changed).unwrap().unwrap();
+    assert_eq!(
+        spec.reward(),
+        [swarmlens::task::reward::TermSpec::Difference(
+            swarmlens::task::reward::Weight { weight: 0.5 }
+        )]
+    );
+    let removed = set(&[
+        "dynamics.filter.shield.range=1.01",
+        "dynamics.filter.shield=off",
+    ])
+    .unwrap();
+    assert!(swarmlens::dynamics::DynamicsSpec::of(&removed)
+        .unwrap()
+        .filter
+        .is_empty());
     // a table the file leaves to its defaults is created
     let dir = common::tempdir();
     let bare = dir.path().join("bare.toml");
@@ -1021,10 +1053,14 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
     assert_eq!(w.populations[0], plain.populations[0]);
     // bad keys and values: named, never a panic
     for (bad, needle) in [
-        ("task.shield_range", "KEY=VALUE"),
+        ("dynamics.filter.shield.range", "KEY=VALUE"),
         ("task.sheild_range=1.0", "sheild_range"),
-        ("task.shield_range=3.0", "shield_range"),
-        ("task.shield_range=\"wide\"", "shield_range"),
+        ("dynamics.filter.shield.range=3.0", "range"),
+        ("dynamics.filter.shield.range=\"wide\"", "range"),
+        ("dynamics.filter.sheild.range=1.0", "sheild"),
+        ("dynamics.filter.shield=off", "no entry"),
+        // an old flat key: refused, the new form named
+        ("task.shield_range=1.01", "dynamics.filter.shield.range=1.01"),
         ("nothing.here=1", "nothing"),
         ("population.7.count=1", "no index 7"),
         ("population.count=1", "give an index"),

@@ -9,7 +9,7 @@ fn report(out: &std::path::Path, seed: u64) -> serde_json::Value {
     let root = common::root();
     run_report(
         &root.join("worlds/star_assembly.toml"),
-        &["task.shield_range=1.01".to_string()],
+        &["dynamics.filter.shield.range=1.01".to_string()],
         &root.join("models/assembly"),
         out,
         seed,
@@ -45,7 +45,7 @@ fn the_star_report_writes_critic_maps_statistics_and_a_gif_and_repeats() {
     let gif = std::fs::read(a.join("run.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
     assert_eq!(s["steps"], 40);
-    assert_eq!(s["set"][0], "task.shield_range=1.01");
+    assert_eq!(s["set"][0], "dynamics.filter.shield.range=1.01");
     let m = &s["final_metrics"];
     let cov = m["coverage"].as_f64().unwrap();
     assert!(cov > 0.0 && cov <= 1.0, "{m}");
@@ -83,10 +83,10 @@ fn the_examples_take_model_seed_out_and_world_overrides_from_the_command_line() 
         "--out",
         "x",
         "--set",
-        "task.shield_range=0",
+        "dynamics.filter.shield=off",
     ])
     .unwrap();
-    assert_eq!(o.sets, ["task.shield_range=0"]);
+    assert_eq!(o.sets, ["dynamics.filter.shield=off"]);
     assert_eq!(
         o.model,
         std::path::PathBuf::from("models/assembly_from_rule")

@@ -36,10 +36,10 @@ const WORLDS: [(&str, &str); 10] = [
 /// Directories evaluated with `--set` overrides of that world (their README's): models that see more than
 /// the paper's observation.
 const SETS: [(&str, &[&str]); 2] = [
-    ("assembly/lloyd/clone_centroid", &["task.centroid_obs=true"]),
+    ("assembly/lloyd/clone_centroid", &["task.observe_extra=voronoi_centroid"]),
     (
         "assembly/lloyd/clone_centroid_s3",
-        &["task.centroid_obs=true"],
+        &["task.observe_extra=voronoi_centroid"],
     ),
 ];
 
@@ -123,7 +123,7 @@ fn the_shipped_assembly_model_fills_the_star_spaced_under_its_shield_and_crowds_
         let f = |k: &str| s["final"][k]["mean"].as_f64().unwrap();
         (f("coverage"), f("reward_collisions"))
     };
-    let (cov, close) = eval(&["task.shield_range=1.01"], "shield");
+    let (cov, close) = eval(&["dynamics.filter.shield.range=1.01"], "shield");
     assert!(cov > 0.78 && close == 0.0, "{cov} {close}");
     let (cov, close) = eval(&[], "free");
     assert!(cov > 0.8 && close > 10.0, "{cov} {close}");

@@ -2,7 +2,7 @@
 mod common;
 
 use std::path::PathBuf;
-use swarmlens::task::assembly::{Assembly, AssemblySpec, PlacementSpec};
+use swarmlens::task::assembly::{Assembly, AssemblySpec, ObserveExtra, PlacementSpec};
 use swarmlens::spatial::View;
 use swarmlens::world::Arena;
 
@@ -23,18 +23,8 @@ fn spec(occupancy_factor: f64) -> AssemblySpec {
         delta: 0.05,
         occupancy_factor,
         r_avoid: Some(0.2),
-        shaping: 0.0,
-        shaping_gamma: 0.99,
-        spacing_shaping: 0.0,
-        spacing_cost: 0.0,
-        team_reward: 0.0,
-        difference_reward: 0.0,
-        crowding_difference: 0.0,
-        reflex_gain: 0.0,
-        reflex_range: 1.1,
-        shield_range: 0.0,
-        shield_cost: 0.0,
-        centroid_obs: false,
+        reward: vec![],
+        observe_extra: vec![],
     }
 }
 
@@ -247,7 +237,7 @@ fn observation_slots_hold_what_their_names_say() {
 fn the_centroid_slots_hold_the_observers_voronoi_centroid_in_the_shape() {
     let mut with = Assembly::new(
         AssemblySpec {
-            centroid_obs: true,
+            observe_extra: vec![ObserveExtra::VoronoiCentroid],
             ..spec(0.5)
         },
         &common::root().join("tests/data/x.toml"),
@@ -373,9 +363,7 @@ fn randomised_shapes_always_stay_inside_the_arena() {
 
 #[test]
 fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
-    let mut sp = spec(0.5);
-    sp.shaping = 2.0;
-    let a = Assembly::new(sp, &common::root().join("tests/data/x.toml"), 1, 2.0).unwrap();
+    let a = Assembly::new(spec(0.5), &common::root().join("tests/data/x.toml"), 1, 2.0).unwrap();
     let nobody = View {
         arena: Arena::Walled { half_width: 2.0 },
         positions: &[],
@@ -392,7 +380,7 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
             team: 0,
             exclude: None,
         };
-        a.potential(&nobody, &o, &mut scratch)
+        a.potential_with(2.0, 0.0, &nobody, &o, &mut scratch)
     };
     assert_eq!(phi_at([0.05, 0.05]), 0.0, "no shaping inside");
     // 1.0 m right of the edge cell centre (0.45, 0.05): 1.0 - 0.0707 outside the inside radius
@@ -417,8 +405,10 @@ fn potential_based_shaping_rewards_progress_towards_the_shape_only() {
         kind = "assembly"
         shape = "data/shapes/square.toml"
         r_avoid = 0.2
-        shaping = 1.0
-        shaping_gamma = 1.0
+        [[task.reward]]
+        term = "potential"
+        weight = 1.0
+        gamma = 1.0
         "#,
     );
     for (push, sign) in [(-1.0f32, 1.0), (1.0, -1.0)] {
@@ -478,7 +468,7 @@ fn two_close_robots(extra: &str) -> swarmlens::world::World {
 fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_those_that_close_in() {
     // two robots 0.1 m apart, far outside the shape (no sparse reward), r_avoid 0.2: each one's potential is
     // -spacing * (0.2 - d), so with a discount of 1 a step earns spacing times the change of distance
-    let w = two_close_robots("spacing_shaping = 2.0\nshaping_gamma = 1.0");
+    let w = two_close_robots("[[task.reward]]\nterm = \"potential\"\nspacing = 2.0\ngamma = 1.0");
     let dist = |env: &swarmlens::task::Env| {
         let p = env.sim().positions();
         ((p[0][0] - p[1][0]).powi(2) + (p[0][1] - p[1][1]).powi(2)).sqrt()
@@ -507,7 +497,7 @@ fn spacing_shaping_rewards_robots_that_move_apart_inside_r_avoid_and_charges_tho
 #[test]
 fn a_spacing_cost_charges_every_step_spent_inside_r_avoid() {
     // two robots at rest 0.1 m apart, r_avoid 0.2: each pays cost * 0.1 per step, for as long as it stays
-    let w = two_close_robots("spacing_cost = 3.0");
+    let w = two_close_robots("[[task.reward]]\nterm = \"spacing_cost\"\nweight = 3.0");
     let mut env = swarmlens::task::Env::new(&w, 0).unwrap();
     for step in 0..5 {
         let rewards = env.step(&[&[0.0; 4]]).unwrap().rewards;
@@ -538,7 +528,7 @@ fn assert_refused(extra: &str, key: &str) {
 #[test]
 fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() {
     for (w, want) in [(0.0, [1.0, 0.0]), (0.5, [0.75, 0.25]), (1.0, [0.5, 0.5])] {
-        let world = common::world(&one_in_one_out(&format!("team_reward = {w}")));
+        let world = common::world(&one_in_one_out(&format!("[[task.reward]]\nterm = \"team\"\nweight = {w}")));
         let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
         let rewards = env.step(&[&[0.0; 4]]).unwrap().rewards;
         for (r, want) in rewards[0].iter().zip(want) {
@@ -549,7 +539,7 @@ fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() 
             );
         }
     }
-    assert_refused("team_reward = 1.5", "team_reward");
+    assert_refused("[[task.reward]]\nterm = \"team\"\nweight = 1.5", "team");
 }
 
 #[test]
@@ -596,7 +586,7 @@ fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
     let a = [0.02, 0.03];
     for b in [[0.27, 0.23], [0.09, 0.06]] {
         let reward = |w: f64| {
-            let world = common::world(&two_robots(a, b, &format!("difference_reward = {w}")));
+            let world = common::world(&two_robots(a, b, &format!("[[task.reward]]\nterm = \"difference\"\nweight = {w}")));
             let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
             env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
         };
@@ -616,12 +606,12 @@ fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
     }
     // overlapping discs earn less than apart ones
     let own = |b: [f64; 2]| {
-        let world = common::world(&two_robots(a, b, "difference_reward = 1"));
+        let world = common::world(&two_robots(a, b, "[[task.reward]]\nterm = \"difference\"\nweight = 1"));
         let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
         env.step(&[&[0.0; 4]]).unwrap().rewards[0][0]
     };
     assert!(own([0.09, 0.06]) < own([0.27, 0.23]));
-    assert_refused("difference_reward = -1", "difference_reward");
+    assert_refused("[[task.reward]]\nterm = \"difference\"\nweight = -1", "difference");
 }
 
 #[test]
@@ -681,7 +671,7 @@ fn the_sole_intruder_is_the_robot_whose_removal_alone_would_give_the_reward() {
 fn a_crowding_difference_charges_each_robot_for_the_rewards_it_alone_blocks() {
     // every cell occupied: the mean-shift condition holds, only spacing matters
     let rewards = |b: [f64; 2], w: f64| {
-        let extra = format!("occupancy_factor = 100.0\ncrowding_difference = {w}");
+        let extra = format!("occupancy_factor = 100.0\n[[task.reward]]\nterm = \"crowding_difference\"\nweight = {w}");
         let world = common::world(&two_robots([0.05, 0.05], b, &extra));
         let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
         env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
@@ -694,14 +684,14 @@ fn a_crowding_difference_charges_each_robot_for_the_rewards_it_alone_blocks() {
     // one inside at the edge, one 0.13 m from it outside the shape: only the outside one pays, since
     // the inside one keeps from the reward a robot that would not earn it anyway
     let rewards = |w: f64| {
-        let extra = format!("occupancy_factor = 100.0\ncrowding_difference = {w}");
+        let extra = format!("occupancy_factor = 100.0\n[[task.reward]]\nterm = \"crowding_difference\"\nweight = {w}");
         let world = common::world(&two_robots([0.45, 0.05], [0.58, 0.05], &extra));
         let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
         env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
     };
     assert_eq!(rewards(0.0), vec![0.0, 0.0]);
     assert_eq!(rewards(1.0), vec![0.0, -1.0]);
-    assert_refused("crowding_difference = -1", "crowding_difference");
+    assert_refused("[[task.reward]]\nterm = \"crowding_difference\"\nweight = -1", "crowding_difference");
 }
 
 #[test]
@@ -713,18 +703,18 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
         env.sim().velocities().to_vec()
     };
     // 0.2 apart, the reflex's range 1.5 r_avoid = 0.3: pushed apart along x, equally
-    let v = velocities([0.25, 0.05], "reflex_gain = 1.0\nreflex_range = 1.5");
+    let v = velocities([0.25, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5");
     assert!(v[0][0] < -1e-3 && v[1][0] > 1e-3, "{v:?}");
     assert!(
         (v[0][0] + v[1][0]).abs() < 1e-9 && v[0][1].abs() < 1e-9,
         "{v:?}"
     );
     // a larger intrusion pushes harder
-    let closer = velocities([0.15, 0.05], "reflex_gain = 1.0\nreflex_range = 1.5");
+    let closer = velocities([0.15, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5");
     assert!(closer[1][0] > v[1][0], "{closer:?} vs {v:?}");
     // out of range, or without the reflex: no push
     for (b, extra) in [
-        ([0.4, 0.05], "reflex_gain = 1.0\nreflex_range = 1.5"),
+        ([0.4, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5"),
         ([0.25, 0.05], ""),
     ] {
         let v = velocities(b, extra);
@@ -735,7 +725,7 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
     }
     // the reflex is added to the policy's action and clipped to the action box: a full push toward the
     // neighbour is slowed, not reversed, by a weak reflex
-    let world = common::world(&two_robots([0.05, 0.05], [0.25, 0.05], "reflex_gain = 0.2"));
+    let world = common::world(&two_robots([0.05, 0.05], [0.25, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 0.2"));
     let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
     env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
     let slowed = env.sim().velocities()[0][0];
@@ -744,7 +734,7 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
     env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
     let free = env.sim().velocities()[0][0];
     assert!(slowed > 0.0 && slowed < free, "{slowed} vs {free}");
-    assert_refused("reflex_range = 3.0", "reflex_range");
+    assert_refused("[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 3.0", "range");
 }
 
 #[test]
@@ -767,7 +757,7 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
     };
     let (free, _) = run("");
     assert!(free < 0.1, "{free}");
-    let (closest, last) = run("shield_range = 1.0");
+    let (closest, last) = run("[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0");
     assert!(closest >= 0.2 - 1e-6, "{closest}");
     // and they are not kept needlessly far: pressed together, they settle near the range
     assert!(last < 0.25, "{last}");
@@ -778,19 +768,19 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
         env.step(&[&[0.3, -0.7, -0.2, 0.9]]).unwrap();
         env.sim().velocities().to_vec()
     };
-    assert_eq!(velocities("shield_range = 1.0"), velocities(""));
+    assert_eq!(velocities("[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0"), velocities(""));
     // a pair already too close at rest is pushed apart as fast as the force box allows: 0.1 m apart,
     // each robot gains at most 0.1 m/s in a step of 0.1 s (1 N on 1 kg), so the gap grows by 0.02 m
     let world = common::world(&two_robots(
         [0.05, 0.05],
         [0.15, 0.05],
-        "shield_range = 1.0",
+        "[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0",
     ));
     let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
     env.step(&[&[0.0; 4]]).unwrap();
     assert!((dist(&env) - 0.12).abs() < 1e-6, "{}", dist(&env));
-    assert_refused("shield_range = 2.5", "shield_range");
-    assert_refused("shield_range = -1.0", "shield_range");
+    assert_refused("[[dynamics.filter]]\nkind = \"shield\"\nrange = 2.5", "range");
+    assert_refused("[[dynamics.filter]]\nkind = \"shield\"\nrange = -1.0", "range");
 }
 
 #[test]
@@ -829,8 +819,8 @@ fn the_shield_cost_charges_each_robot_for_how_far_the_shield_moved_its_action() 
         }
         out
     };
-    let plain = run("shield_range = 1.0", 0.35);
-    let costly = run("shield_range = 1.0\nshield_cost = 0.5", 0.35);
+    let plain = run("[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0", 0.35);
+    let costly = run("[[task.reward]]\nterm = \"shield_cost\"\nweight = 0.5\n[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0", 0.35);
     let mut charged = 0;
     for ((r0, moved, p0), (r1, _, p1)) in plain.iter().zip(&costly) {
         assert_eq!(p0, p1);
@@ -843,13 +833,13 @@ fn the_shield_cost_charges_each_robot_for_how_far_the_shield_moved_its_action() 
     // the shield acted on both robots over several steps
     assert!(charged >= 4, "{charged}");
     // robots the shield leaves alone pay nothing
-    let far = run("shield_range = 1.0", 1.65);
-    let far_costly = run("shield_range = 1.0\nshield_cost = 0.5", 1.65);
+    let far = run("[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0", 1.65);
+    let far_costly = run("[[task.reward]]\nterm = \"shield_cost\"\nweight = 0.5\n[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0", 1.65);
     for ((r0, _, _), (r1, _, _)) in far.iter().zip(&far_costly).take(5) {
         assert_eq!(r0, r1);
     }
-    assert_refused("shield_cost = 0.5", "shield_cost");
-    assert_refused("shield_range = 1.0\nshield_cost = -0.5", "shield_cost");
+    assert_refused("[[task.reward]]\nterm = \"shield_cost\"\nweight = 0.5", "shield_cost");
+    assert_refused("[[task.reward]]\nterm = \"shield_cost\"\nweight = -0.5\n[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0", "shield_cost");
 }
 
 #[test]
@@ -893,7 +883,7 @@ fn under_the_shield_a_random_swarm_keeps_its_spacing() {
         (close, worst)
     };
     let (free, _) = run(&[]);
-    let (shielded, worst) = run(&["task.shield_range=1.01"]);
+    let (shielded, worst) = run(&["dynamics.filter.shield.range=1.01"]);
     // the cluster starts with close pairs in both; the shield takes them apart and keeps them apart
     assert!(
         free[0] > 5 && shielded[0] > 5,
@@ -919,7 +909,7 @@ fn a_reset_clears_the_applied_actions_of_the_last_episode() {
     let world = common::world(&two_robots(
         [0.05, 0.05],
         [0.35, 0.35],
-        "shield_range = 1.0",
+        "[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0",
     ));
     let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
     let mut applied = Vec::new();
