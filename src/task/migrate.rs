@@ -66,24 +66,32 @@ fn set_form(key: &str, v: &str) -> String {
 /// key: the error names the key, its line where the text has it, and the new form in a file and on the
 /// command line.
 pub fn refuse_moved_keys(task: &toml::Table, file: &Path, text: &str) -> Result<()> {
-    let Some((key, form)) = MOVED_TASK_KEYS.iter().find(|(k, _)| task.contains_key(*k)) else {
+    let line_of = |key: &str| {
+        text.lines().position(|l| {
+            l.trim_start()
+                .strip_prefix(key)
+                .is_some_and(|r| r.trim_start().starts_with('='))
+        })
+    };
+    // the first one in the file
+    let Some((key, form, line)) = MOVED_TASK_KEYS
+        .iter()
+        .filter(|(k, _)| task.contains_key(*k))
+        .map(|(k, f)| (*k, *f, line_of(k)))
+        .min_by_key(|(_, _, l)| l.unwrap_or(usize::MAX))
+    else {
         return Ok(());
     };
-    let v = task[*key].to_string();
+    let v = task[key].to_string();
     let message = format!(
         "has moved: write `{}` (or run `swarmlens migrate {}`); on the command line `--set {}`",
         form.replace('W', &v),
         file.display(),
         set_form(key, &v)
     );
-    let line = text.lines().position(|l| {
-        l.trim_start()
-            .strip_prefix(*key)
-            .is_some_and(|r| r.trim_start().starts_with('='))
-    });
     Err(match line {
-        Some(k) => Error::parse_at(file, k + 1, "task", *key, message),
-        None => Error::input(file, "task", *key, message),
+        Some(k) => Error::parse_at(file, k + 1, "task", key, message),
+        None => Error::input(file, "task", key, message),
     })
 }
 
