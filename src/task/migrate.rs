@@ -129,6 +129,20 @@ pub fn migrate_world(text: &str, file: &Path) -> Result<Option<String>> {
     if !MOVED_TASK_KEYS.iter().any(|(k, _)| task.contains_key(k)) {
         return Ok(None);
     }
+    // the comments written above the old keys, kept above the new entries
+    let mut comments = String::new();
+    for (k, _) in MOVED_TASK_KEYS {
+        if let Some(prefix) = task
+            .key(k)
+            .and_then(|key| key.leaf_decor().prefix())
+            .and_then(|p| p.as_str())
+        {
+            for l in prefix.lines().filter(|l| l.trim_start().starts_with('#')) {
+                comments.push_str(l.trim_start());
+                comments.push('\n');
+            }
+        }
+    }
     let mut take = |k: &str| task.remove(k).filter(|v| !at_default(v));
     let team = take("team_reward");
     let shaping = take("shaping");
@@ -169,9 +183,6 @@ pub fn migrate_world(text: &str, file: &Path) -> Result<Option<String>> {
         extra.push("voronoi_centroid");
         task.insert("observe_extra", value(extra));
     }
-    if !reward.is_empty() {
-        task.insert("reward", Item::ArrayOfTables(reward));
-    }
     let mut filter = ArrayOfTables::new();
     if let Some(g) = reflex_gain {
         filter.push(entry(
@@ -182,6 +193,16 @@ pub fn migrate_world(text: &str, file: &Path) -> Result<Option<String>> {
     }
     if let Some(r) = shield_range {
         filter.push(entry("kind", "shield", &[("range", Some(r))]));
+    }
+    if !comments.is_empty() {
+        let first = reward.iter_mut().next().or_else(|| filter.iter_mut().next());
+        match first {
+            Some(t) => t.decor_mut().set_prefix(format!("\n{comments}")),
+            None => task.decor_mut().set_suffix(format!("\n{comments}")),
+        }
+    }
+    if !reward.is_empty() {
+        task.insert("reward", Item::ArrayOfTables(reward));
     }
     if !filter.is_empty() {
         let mut dynamics = Table::new();
