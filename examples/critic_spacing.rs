@@ -41,7 +41,7 @@ struct Setup {
 
 impl Setup {
     fn rule(&self, seed: u64) -> Result<Box<dyn Controller>> {
-        swarmlens::control::builtin("meanshift", 0, seed, self.rule.as_ref())
+        swarmlens::registry::builtin("meanshift", 0, seed, self.rule.as_ref())
     }
 
     /// Every close robot at every EVERY-th step of the rule's rollouts.

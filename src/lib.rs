@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod baseline;
+pub mod bench;
 pub mod cli;
 pub mod control;
 pub mod error;
@@ -20,6 +21,7 @@ pub mod explain;
 pub mod io;
 pub mod plot;
 pub mod policy;
+pub mod registry;
 pub mod robot;
 pub mod sim;
 pub mod stats;

@@ -6,7 +6,8 @@ mod common;
 
 use swarmlens::baseline::capt::{Capt, CaptParams, Plan};
 use swarmlens::baseline::BaselineConfig;
-use swarmlens::control::{self, act_all, Controller};
+use swarmlens::control::{act_all, Controller};
+use swarmlens::registry;
 use swarmlens::task::assembly::Assembly;
 use swarmlens::task::{Env, Task};
 use swarmlens::world::World;
@@ -91,7 +92,7 @@ fn capt_fills_the_star_under_the_shield_beyond_the_learned_policies() {
     assert!(cov > 0.86, "coverage {cov}");
     assert_eq!(pairs, 0.0, "{pairs} close pairs");
     // the zero controller leaves the start cluster where it is
-    let zero_ctl = control::builtin("zero", 0, 1, None).unwrap();
+    let zero_ctl = registry::builtin("zero", 0, 1, None).unwrap();
     let (zero, _, _) = common::run_assembly(&star(true), 1000, 300, zero_ctl);
     assert!(cov > zero + 0.4, "{cov} against zero's {zero}");
 }
@@ -296,5 +297,5 @@ fn capt_errors_are_clear() {
         .to_string();
     assert!(e.contains("speeed"), "{e}");
     // and it is reachable by name
-    assert!(control::builtin("capt", 0, 1, None).is_ok());
+    assert!(registry::builtin("capt", 0, 1, None).is_ok());
 }

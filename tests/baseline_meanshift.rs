@@ -4,7 +4,7 @@ mod common;
 
 use swarmlens::baseline::meanshift::{MeanShift, MeanShiftParams};
 use swarmlens::baseline::BaselineConfig;
-use swarmlens::control;
+use swarmlens::registry;
 use swarmlens::task::{Env, Task};
 
 /// Coverage and close pairs (the reward's collisions) at the end of `steps` steps of the star world with
@@ -259,7 +259,7 @@ fn bad_settings_and_worlds_are_clear_errors() {
     std::fs::write(&path, "[meanshift]\nspacing = 1.1\n").unwrap();
     assert_eq!(BaselineConfig::load(&path).unwrap().meanshift.spacing, 1.1);
     // by name, like every controller; a pursuit world is refused when it acts
-    let mut ctl = control::builtin("meanshift", 0, 1, None).unwrap();
+    let mut ctl = registry::builtin("meanshift", 0, 1, None).unwrap();
     let world = common::shipped("pursuit_open.toml");
     let mut env = Env::new(&world, 1).unwrap();
     let n = env.members(0).len();

@@ -8,7 +8,8 @@ use swarmlens::baseline::kinematic::{polarisation, Kinematic, Space};
 use swarmlens::baseline::reynolds::{Reynolds, ReynoldsParams};
 use swarmlens::baseline::vicsek::{Vicsek, VicsekParams};
 use swarmlens::baseline::{unicycle_action, Baseline, BaselineConfig, Flee, Frame, Rule};
-use swarmlens::control::{self, act_all, Controller, Zero};
+use swarmlens::control::{act_all, Controller, Zero};
+use swarmlens::registry;
 use swarmlens::task::Env;
 use swarmlens::world::Arena;
 
@@ -350,17 +351,17 @@ fn controllers_are_known_by_name_with_a_config() {
     let world = pursuit();
     let env = Env::new(&world, 1).unwrap();
     for name in ["vicsek", "reynolds", "couzin", "zero", "random"] {
-        assert!(control::builtin(name, 1, 1, None).is_ok(), "{name}");
+        assert!(registry::builtin(name, 1, 1, None).is_ok(), "{name}");
     }
     let cfg = BaselineConfig::default();
-    assert!(control::builtin("couzin", 1, 1, Some(&cfg)).is_ok());
-    let err = control::builtin("boids", 1, 1, None)
+    assert!(registry::builtin("couzin", 1, 1, Some(&cfg)).is_ok());
+    let err = registry::builtin("boids", 1, 1, None)
         .err()
         .unwrap()
         .to_string();
     assert!(err.contains("vicsek") && err.contains("boids"), "{err}");
-    let spec = control::ControllerSpec::parse("prey=couzin,predator=zero").unwrap();
-    let ctls = control::build(&spec, &env, 1, None, None).unwrap();
+    let spec = registry::ControllerSpec::parse("prey=couzin,predator=zero").unwrap();
+    let ctls = registry::build(&spec, &env, 1, None, None).unwrap();
     assert_eq!(ctls.len(), 2);
 }
 

@@ -5,7 +5,8 @@ mod common;
 use swarmlens::baseline::tune::{
     episode_catches, header, parse_list, parse_seeds, tune_all, tune_flee, FleeGrid, TuneSettings,
 };
-use swarmlens::baseline::{bench_controllers, Baseline, BaselineConfig, Flee};
+use swarmlens::baseline::{Baseline, BaselineConfig, Flee};
+use swarmlens::bench::controllers::bench_controllers;
 use swarmlens::control::{Controller, Random, Zero};
 use swarmlens::task::Env;
 use swarmlens::Result;

@@ -257,8 +257,8 @@ fn the_shipped_models_give_the_previous_values_on_probe_observations() {
     let w = swarmlens::world::World::load(root.join("worlds/star_assembly.toml")).unwrap();
     let m = Model::load(root.join("models/assembly")).unwrap();
     let mut env = Env::new(&w, 1).unwrap();
-    let spec = swarmlens::control::ControllerSpec::parse("policy").unwrap();
-    let mut ctls = swarmlens::control::build(&spec, &env, 1, Some(&m), None).unwrap();
+    let spec = swarmlens::registry::ControllerSpec::parse("policy").unwrap();
+    let mut ctls = swarmlens::registry::build(&spec, &env, 1, Some(&m), None).unwrap();
     let mut acts = vec![Vec::new(); w.teams.len()];
     for _ in 0..80 {
         swarmlens::control::act_all(&mut ctls, &mut env, &mut acts).unwrap();

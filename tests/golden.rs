@@ -12,7 +12,8 @@ mod common;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
-use swarmlens::control::{self, ControllerSpec};
+use swarmlens::control;
+use swarmlens::registry::{self, ControllerSpec};
 use swarmlens::task::Env;
 use swarmlens::world::World;
 
@@ -71,7 +72,10 @@ fn rel(p: &Path) -> String {
 }
 
 fn hex16(h: Sha256) -> String {
-    h.finalize()[..8].iter().map(|b| format!("{b:02x}")).collect()
+    h.finalize()[..8]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Run one case and fill its hashes and metrics.
@@ -90,7 +94,7 @@ fn run_sim(case: &SimCase) -> (Vec<String>, Vec<(String, f64)>) {
             .unwrap_or_else(|e| panic!("{}: controller config: {e}", case.name))
     });
     let spec = ControllerSpec::parse(&case.controller).unwrap();
-    let mut ctls = control::build(&spec, &env, case.seed, model.as_ref(), baselines.as_ref())
+    let mut ctls = registry::build(&spec, &env, case.seed, model.as_ref(), baselines.as_ref())
         .unwrap_or_else(|e| panic!("{}: controllers: {e}", case.name));
     let teams = env.team_names().len();
     let mut actions = vec![Vec::new(); teams];
@@ -135,8 +139,8 @@ fn run_sim(case: &SimCase) -> (Vec<String>, Vec<(String, f64)>) {
 
 fn run_train(case: &TrainCase) -> String {
     let path = root().join(&case.config);
-    let mut tr = swarmlens::train::Trainer::new(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}", case.config));
+    let mut tr =
+        swarmlens::train::Trainer::new(&path).unwrap_or_else(|e| panic!("{}: {e}", case.config));
     tr.cfg.warmup = case.warmup;
     tr.cfg.batch_size = tr.cfg.batch_size.min(case.warmup);
     let mut h = Sha256::new();
@@ -221,7 +225,11 @@ fn cases() -> (Vec<SimCase>, Vec<TrainCase>) {
         // the card's world: absolute, from the repository root, or from the model's directory
         let world = if w.is_absolute() {
             let s = w.display().to_string();
-            let tail = s.split_once("/main/").map(|x| x.1).unwrap_or(&s).to_string();
+            let tail = s
+                .split_once("/main/")
+                .map(|x| x.1)
+                .unwrap_or(&s)
+                .to_string();
             r.join(tail)
         } else if r.join(&w).exists() {
             r.join(&w)
@@ -274,7 +282,10 @@ fn cases() -> (Vec<SimCase>, Vec<TrainCase>) {
             "meanshift",
             Some("models/assembly/lloyd/meanshift_lloyd_shield.toml"),
         ),
-        ("meanshift", Some("models/assembly/site/meanshift_site.toml")),
+        (
+            "meanshift",
+            Some("models/assembly/site/meanshift_site.toml"),
+        ),
         ("capt", None),
         ("capt", Some("models/assembly/dcapt/dcapt.toml")),
         ("capt", Some("models/assembly/dcapt/dcapt_area101.toml")),
@@ -356,8 +367,7 @@ fn every_shipped_model_and_modifier_reproduces_the_golden_reference_bit_for_bit(
         .unwrap();
         return;
     }
-    let g: Golden =
-        serde_json::from_str(&std::fs::read_to_string(golden_path()).unwrap()).unwrap();
+    let g: Golden = serde_json::from_str(&std::fs::read_to_string(golden_path()).unwrap()).unwrap();
     assert!(g.sim.len() > 40 && g.train.len() >= 5);
     let mut failures = Vec::new();
     for c in &g.sim {

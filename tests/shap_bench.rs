@@ -15,9 +15,9 @@ use rand::seq::index::sample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use swarmlens::bench::shap::{bench, default_cases, reference, reference_model, BenchCase};
 use swarmlens::explain::shap::{
-    bench, default_cases, reference, reference_model, Background, BenchCase, Explainer, Method,
-    Model, PermutationConfig, StoredReference,
+    Background, Explainer, Method, Model, PermutationConfig, StoredReference,
 };
 use swarmlens::policy::{Activation, Mlp, MlpSpec};
 

@@ -7,9 +7,8 @@
 //! the command above (the failure message gives it).
 mod common;
 
-use swarmlens::explain::shap::{
-    reference_model, Explainer, Method, PermutationConfig, StoredReference,
-};
+use swarmlens::bench::shap::reference_model;
+use swarmlens::explain::shap::{Explainer, Method, PermutationConfig, StoredReference};
 
 fn dir() -> std::path::PathBuf {
     common::root().join("tests/data/shap_reference")

@@ -527,7 +527,7 @@ fn distance_to_reynolds(actor: &Mlp) -> f64 {
     let mut env = swarmlens::task::Env::new(&world, 99).unwrap();
     let prey = world.team_index("prey").unwrap();
     let mut rule: Box<dyn swarmlens::control::Controller> =
-        swarmlens::control::builtin("reynolds", prey, 99, None).unwrap();
+        swarmlens::registry::builtin("reynolds", prey, 99, None).unwrap();
     let (mut sum, mut n) = (0.0, 0usize);
     let mut obs = Vec::new();
     for _ in 0..30 {

@@ -44,7 +44,6 @@
 //! every baseline and every flee gain: the wall term wins once `walls.gain (1 - g / distance) > 1`. On the
 //! torus there are no walls and the term is zero.
 
-pub mod bench;
 pub mod capt;
 pub mod couzin;
 pub mod kinematic;
@@ -53,8 +52,6 @@ pub mod neighbours;
 pub mod reynolds;
 pub mod tune;
 pub mod vicsek;
-
-pub use bench::bench_controllers;
 
 use crate::control::Controller;
 use crate::error::{Error, Result};
@@ -352,30 +349,6 @@ impl BaselineConfig {
         )
         .with_walls(self.walls(b))
     }
-}
-
-/// A controller by baseline name (`vicsek`, `reynolds`, `couzin`; `meanshift` and `capt` for assembly worlds) with
-/// parameters from `cfg` (defaults when `None`); `None` when the name is not a baseline's.
-pub fn controller_by_name(
-    name: &str,
-    team: usize,
-    seed: u64,
-    cfg: Option<&BaselineConfig>,
-) -> Option<Box<dyn Controller>> {
-    if name == "meanshift" {
-        let p = cfg.map(|c| c.meanshift).unwrap_or_default();
-        return Some(Box::new(meanshift::MeanShift::new(p)));
-    }
-    if name == "capt" {
-        let p = cfg.map(|c| c.capt).unwrap_or_default();
-        return Some(Box::new(capt::Capt::new(p)));
-    }
-    let b = Baseline::from_name(name)?;
-    let c = match cfg {
-        Some(c) => c.controller(b, team, seed),
-        None => BaselineConfig::default().controller(b, team, seed),
-    };
-    Some(Box::new(c))
 }
 
 /// A baseline acting in the Rapier world through the robots' drives: social rule + flee term + wall term,

@@ -1,10 +1,10 @@
 //! `swarmlens eval`: run K episodes of a world with a model (or any controllers) and summarise the task
 //! metrics with 95% t-intervals over episodes.
 
-use crate::control::ControllerSpec;
 use crate::error::{Error, Result};
 use crate::io::{create_dir, write_atomic};
 use crate::policy::model::Model;
+use crate::registry::ControllerSpec;
 use crate::stats::mean_ci;
 use crate::task::Env;
 use crate::world::World;
@@ -124,7 +124,7 @@ pub fn run_episodes_with(
         env.reset(a.seed + k)?;
         let mut ctls = adjust(
             &env,
-            crate::control::build(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?,
+            crate::registry::build(&spec, &env, a.seed + k, model.as_ref(), baselines.as_ref())?,
         )?;
         let mut acts = vec![Vec::new(); env.team_names().len()];
         let mut ep = vec![env.metrics()];

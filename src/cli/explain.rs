@@ -1,6 +1,6 @@
 //! `swarmlens explain arm|sgm|voronoi|critic`: the paper's explanation figures from a trained model.
 
-use crate::control::{act_all, Controller, ControllerSpec};
+use crate::control::{act_all, Controller};
 use crate::error::{Error, Result};
 use crate::explain::arm::{arm, sgm, sgm_state_held, state_sources, ArmOutput, ArmSpec, Map};
 use crate::explain::probe::ProbeState;
@@ -11,6 +11,7 @@ use crate::explain::voronoi::{boundary_distance, steps_back_below};
 use crate::io::{create_dir, write_atomic};
 use crate::plot::{line_plot, LinePlot, Series};
 use crate::policy::model::Model;
+use crate::registry::ControllerSpec;
 use crate::stats::mean_ci;
 use crate::task::{Env, ObsSettings, Snapshot};
 use crate::world::World;
@@ -308,7 +309,7 @@ fn controllers(a: &ExplainArgs, s: &Setup, seed: u64) -> Result<Vec<Box<dyn Cont
         .as_deref()
         .map(crate::baseline::BaselineConfig::load)
         .transpose()?;
-    crate::control::build(
+    crate::registry::build(
         &ControllerSpec::parse(&a.controller)?,
         &s.env,
         seed,

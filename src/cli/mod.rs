@@ -164,7 +164,7 @@ pub fn parse_error_line(e: &clap::Error) -> String {
 /// ([`crate::baseline::tune::FleeGrid::check_list`]).
 fn grid_list(name: &str, values: &[f64]) -> Result<()> {
     crate::baseline::tune::FleeGrid::check_list(name, values)
-        .map_err(|m| Error::input(format!("--{name}"), "command line", name, m))
+        .map_err(|m| Error::flag(format!("--{name}"), m))
 }
 
 /// Run a parsed command line.
@@ -181,10 +181,8 @@ pub fn run(cli: Cli) -> Result<()> {
             let t = match team {
                 None => 0,
                 Some(name) => w.team_index(&name).ok_or_else(|| {
-                    Error::input(
-                        &world,
-                        "command line",
-                        "team",
+                    Error::flag(
+                        "--team",
                         format!("unknown team {name:?} (teams: {})", w.teams.join(", ")),
                     )
                 })?,
@@ -234,12 +232,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 grid_list("radii", &s.grid.radii)?;
             }
             if steps == Some(0) {
-                return Err(Error::input(
-                    "--steps",
-                    "command line",
-                    "steps",
-                    "must be > 0",
-                ));
+                return Err(Error::flag("--steps", "must be > 0"));
             }
             if let Some(x) = seeds {
                 s.seeds = tune::parse_seeds(&x)?;

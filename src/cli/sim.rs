@@ -1,8 +1,9 @@
 //! `swarmlens sim`: run a world with controllers, write `trajectory.csv`, `metrics.csv` and `summary.json`.
 
-use crate::control::{self, ControllerSpec};
+use crate::control;
 use crate::error::Result;
 use crate::io::{create_dir, write_atomic, write_atomic_with};
+use crate::registry::{self, ControllerSpec};
 use crate::task::Env;
 use crate::world::World;
 use clap::Args;
@@ -25,8 +26,8 @@ pub struct SimArgs {
     /// Seed (default: the world file's).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Controller for every team (zero, random) or per team (`prey=random,predator=zero`).
-    #[arg(long, default_value = "random")]
+    /// Controller for every team (zero, random, ...) or per team (`prey=random,predator=zero`).
+    #[arg(long, default_value = "random", long_help = controller_help())]
     pub controller: String,
     /// Parameters of the rule-based controllers (vicsek, reynolds, couzin) as TOML.
     #[arg(long)]
@@ -37,6 +38,14 @@ pub struct SimArgs {
     /// Output directory (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// The long help of `--controller`: the two forms and every controller name.
+fn controller_help() -> String {
+    format!(
+        "Controller for every team (`random`) or per team (`prey=random,predator=zero`), by name:\n{}",
+        registry::help()
+    )
 }
 
 /// Run `swarmlens sim`.
@@ -55,7 +64,7 @@ pub fn run(a: &SimArgs) -> Result<()> {
         .as_deref()
         .map(crate::baseline::BaselineConfig::load)
         .transpose()?;
-    let mut ctls = crate::control::build(&spec, &env, seed, model.as_ref(), baselines.as_ref())?;
+    let mut ctls = registry::build(&spec, &env, seed, model.as_ref(), baselines.as_ref())?;
     let n = env.sim().len();
     let dt = env.sim().physics().dt;
     let names = env.task().metric_names();

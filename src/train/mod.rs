@@ -323,7 +323,7 @@ impl Imitator {
     fn start_episode(&mut self, env_seeds: &[u64]) -> Result<()> {
         self.controllers = env_seeds
             .iter()
-            .map(|&s| crate::control::builtin(&self.name, self.team, s, self.params.as_ref()))
+            .map(|&s| crate::registry::builtin(&self.name, self.team, s, self.params.as_ref()))
             .collect::<Result<_>>()?;
         Ok(())
     }

@@ -66,7 +66,6 @@
 
 mod attribution;
 mod background;
-mod bench;
 mod exact;
 mod kernel;
 mod linalg;
@@ -77,10 +76,6 @@ mod split;
 
 pub use attribution::Attribution;
 pub use background::{Background, DEFAULT_BACKGROUND_ROWS};
-pub use bench::{
-    bench, default_cases, make_reference, record_observations, reference, reference_model,
-    split_rows, BenchCase, BenchResult, ReferenceSpec, REFERENCE_SEED,
-};
 pub use exact::{MAX_EXACT_COALITIONS, MAX_EXACT_PLAYERS};
 pub use kernel::KernelConfig;
 pub use permutation::{PermutationConfig, DEFAULT_PAIRS};
@@ -301,6 +296,11 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
         self.outputs
     }
 
+    /// The background the explainer samples from.
+    pub fn background(&self) -> &'a Background {
+        self.background
+    }
+
     /// `E_b f(b)` over the weighted background, per output.
     pub fn expected_value(&self) -> &[f64] {
         &self.expected
@@ -346,7 +346,7 @@ impl<'a, M: Model + ?Sized> Explainer<'a, M> {
 
     /// Evaluate the model on `rows` rows, in passes of at most `batch_rows` rows, checking the output
     /// count and finiteness.
-    fn forward(&self, x: &[f32], rows: usize) -> Result<Vec<f32>> {
+    pub fn forward(&self, x: &[f32], rows: usize) -> Result<Vec<f32>> {
         if rows == 0 {
             return Ok(Vec::new());
         }

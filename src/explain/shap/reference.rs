@@ -48,7 +48,7 @@ pub struct ReferenceMeta {
     pub pick_seed: u64,
     /// Antithetic permutation pairs per background row and explained row.
     pub pairs_per_background_row: usize,
-    /// Seed of the permutations ([`super::REFERENCE_SEED`]).
+    /// Seed of the permutations ([`crate::bench::shap::REFERENCE_SEED`]).
     pub seed: u64,
     /// Wall-clock seconds the reference took.
     pub seconds: f64,

@@ -1,60 +1,27 @@
-//! Speed and accuracy of the explainers against a high-precision Monte Carlo reference.
+//! The stored reference of the `shap` measurement: rows recorded under a shipped model, explained with
+//! many more permutation pairs than any benchmarked setting uses ([`reference()`]), saved as a
+//! [`StoredReference`] and checked against the model before it is used ([`reference_model`]).
+//!
+//! `swarmlens bench --what shap --write-reference DIR` makes one for the shipped pursuit prey actor
+//! ([`make_reference`] with [`ReferenceSpec::default`]).
 
-use super::reference::{sha256_file, ReferenceMeta, StoredReference, REFERENCE_FORMAT};
-use super::{
-    Attribution, Background, Explainer, KernelConfig, Method, Model, PermutationConfig,
-    MAX_EXACT_PLAYERS,
+use crate::control::act_all;
+use crate::error::{Error, Result};
+use crate::explain::shap::{
+    sha256_file, Attribution, Background, Explainer, Model, PermutationConfig, ReferenceMeta,
+    StoredReference, DEFAULT_BACKGROUND_ROWS, REFERENCE_FORMAT,
 };
-use crate::error::Result;
-use serde::Serialize;
+use crate::policy::model::{Model as PolicyModel, TeamPolicy};
+use crate::registry::{build, ControllerSpec, POLICY};
+use crate::task::Env;
+use crate::world::World;
+use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The seed of [`reference()`], kept apart from the seeds the explainers are benchmarked with (which
 /// would otherwise share their first orderings with the reference and look more accurate than they are).
 pub const REFERENCE_SEED: u64 = 0x5245_4645_5245_4e43;
-
-/// One explainer setting to measure.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BenchCase {
-    /// A label, e.g. `permutation pairs=2`.
-    pub name: String,
-    /// The explainer and its settings.
-    pub method: Method,
-}
-
-/// Speed and error of one [`BenchCase`].
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct BenchResult {
-    /// The case's label.
-    pub name: String,
-    /// `exact`, `kernel`, `permutation`.
-    pub method: String,
-    /// Rows explained.
-    pub rows: usize,
-    /// Players per row.
-    pub players: usize,
-    /// Background rows.
-    pub background_rows: usize,
-    /// rayon threads the rows were spread over.
-    pub threads: usize,
-    /// Wall-clock seconds per explained row (all threads working).
-    pub seconds_per_row: f64,
-    /// CPU seconds of the whole process per explained row (Linux only, from `/proc/self/task/*/schedstat`;
-    /// on a shared machine this is steadier than the wall clock).
-    pub cpu_seconds_per_row: Option<f64>,
-    /// Model rows evaluated per explained row.
-    pub evaluations_per_row: f64,
-    /// Root mean square error against the reference over all (row, feature, output) values.
-    pub rmse: f64,
-    /// `rmse` divided by the root mean square of the reference values.
-    pub relative_rmse: f64,
-    /// Largest absolute error.
-    pub max_abs_error: f64,
-    /// Root mean square standard error the explainer reported, if it reports one.
-    pub rms_std_err: Option<f64>,
-    /// Root mean square standard error of the reference itself (the floor of the measurable error).
-    pub reference_rms_std_err: Option<f64>,
-}
 
 /// A high-precision reference for the rows of `x`: antithetic permutation sampling with `pairs` pairs per
 /// background row, seeded by [`REFERENCE_SEED`]. Compute it once (thousands of pairs in total per row)
@@ -75,123 +42,34 @@ pub fn reference<M: Model + ?Sized>(
     )
 }
 
-/// The cases of `swarmlens bench --what shap`: KernelSHAP at its default budget; the default permutation
-/// sampler ([`PermutationConfig::default`]: [`super::DEFAULT_PAIRS`] pairs per background row, stratified
-/// orderings); the same at 1.25 pairs with independent orderings (this project's earlier default); the
-/// sampled design at 0.7 pairs per background row (fewer pairs than background rows, with the control
-/// variate); the `shap` library's permutation explainer's design and budget (`max_evals = 500`:
-/// `500 / (2 M + 1)` independent antithetic pairs, each on the whole background); and exact enumeration
-/// when there are at most 12 players.
-pub fn default_cases(players: usize) -> Vec<BenchCase> {
-    let mut cases = vec![
-        BenchCase {
-            name: "kernel nsamples=2M+2048".into(),
-            method: Method::Kernel(KernelConfig::default()),
-        },
-        BenchCase {
-            name: format!("permutation default (pairs={})", super::DEFAULT_PAIRS),
-            method: Method::Permutation(PermutationConfig::default()),
-        },
-        BenchCase {
-            name: "permutation pairs=1.25 plain".into(),
-            method: Method::Permutation(PermutationConfig::plain(1.25)),
-        },
-        BenchCase {
-            name: "permutation pairs=0.7 sampled".into(),
-            method: Method::Permutation(PermutationConfig::pairs(0.7)),
-        },
-    ];
-    let shap_pairs = (500 / (2 * players + 1)).max(2);
-    cases.push(BenchCase {
-        name: format!("permutation pairs={shap_pairs} block_rows=all plain (shap max_evals=500)"),
-        method: Method::Permutation(PermutationConfig {
-            pairs: shap_pairs as f64,
-            block_rows: usize::MAX,
-            ..PermutationConfig::plain(1.0)
-        }),
-    });
-    if players <= 12.min(MAX_EXACT_PLAYERS) {
-        cases.push(BenchCase {
-            name: "exact".into(),
-            method: Method::Exact,
-        });
-    }
-    cases
-}
-
-/// Explain the rows of `x` with every case, timing each and measuring its error against `reference`
-/// (from [`reference()`] on the same explainer and rows).
-pub fn bench<M: Model + ?Sized>(
-    explainer: &Explainer<'_, M>,
-    x: &[f32],
-    reference: &Attribution,
-    cases: &[BenchCase],
-) -> Result<Vec<BenchResult>> {
-    let scale = reference.rms();
-    cases
-        .iter()
-        .map(|case| {
-            let cpu_start = process_cpu_seconds();
-            let start = Instant::now();
-            let a = explainer.explain(x, &case.method)?;
-            let seconds = start.elapsed().as_secs_f64();
-            let cpu = cpu_start.zip(process_cpu_seconds()).map(|(a, b)| b - a);
-            let rmse = a.rmse(reference)?;
-            let rows = a.rows.max(1) as f64;
-            Ok(BenchResult {
-                name: case.name.clone(),
-                method: case.method.name().into(),
-                rows: a.rows,
-                players: a.players,
-                background_rows: explainer.background.rows(),
-                threads: rayon::current_num_threads(),
-                seconds_per_row: seconds / rows,
-                cpu_seconds_per_row: cpu.map(|c| c / rows),
-                evaluations_per_row: a.evaluations as f64 / rows,
-                rmse,
-                relative_rmse: if scale > 0.0 { rmse / scale } else { 0.0 },
-                max_abs_error: a.max_abs_diff(reference)?,
-                rms_std_err: a.rms_std_err(),
-                reference_rms_std_err: reference.rms_std_err(),
-            })
-        })
-        .collect()
-}
-
-/// CPU time of all the process's threads so far, where `/proc` tells it.
-fn process_cpu_seconds() -> Option<f64> {
-    let mut ns = 0u64;
-    for entry in std::fs::read_dir("/proc/self/task").ok()? {
-        let stat = std::fs::read_to_string(entry.ok()?.path().join("schedstat")).ok()?;
-        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
-    }
-    Some(ns as f64 * 1e-9)
-}
-
 /// The observations of team `team` over `steps` steps of `world` under `model` (every team acting with
 /// its policy, episode seed `seed`), masked as the team's policy is, stacked `[step][member][slot]`.
 pub fn record_observations(
-    world: &crate::world::World,
-    model: &crate::policy::model::Model,
+    world: &World,
+    model: &PolicyModel,
     team: &str,
     steps: u64,
     seed: u64,
-) -> Result<(Vec<f32>, std::sync::Arc<crate::policy::model::TeamPolicy>)> {
-    use crate::error::Error;
-    let mut env = crate::task::Env::new(world, seed)?;
+) -> Result<(Vec<f32>, Arc<TeamPolicy>)> {
+    let mut env = Env::new(world, seed)?;
     let t = world
         .team_index(team)
         .ok_or_else(|| Error::Invalid(format!("the world has no team {team:?}")))?;
     let policy = model.for_team(&env, t)?;
-    let spec = crate::control::ControllerSpec::parse("policy")?;
-    let mut ctls = crate::control::build(&spec, &env, seed, Some(model), None)?;
+    let mut ctls = build(
+        &ControllerSpec::parse(POLICY)?,
+        &env,
+        seed,
+        Some(model),
+        None,
+    )?;
     let (mut rec, mut obs, mut acts) =
         (Vec::new(), Vec::new(), vec![Vec::new(); world.teams.len()]);
     for _ in 0..steps {
         env.observe(t, &mut obs);
         policy.apply_mask(&mut obs);
         rec.extend_from_slice(&obs);
-        crate::control::act_all(&mut ctls, &mut env, &mut acts)?;
+        act_all(&mut ctls, &mut env, &mut acts)?;
         let refs: Vec<&[f32]> = acts.iter().map(|v| v.as_slice()).collect();
         env.step(&refs)?;
     }
@@ -261,22 +139,38 @@ impl Default for ReferenceSpec {
             record_steps: 500,
             record_seed: 1,
             pick_seed: 1,
-            background_rows: super::DEFAULT_BACKGROUND_ROWS,
+            background_rows: DEFAULT_BACKGROUND_ROWS,
             rows: 32,
             pairs: 500,
         }
     }
 }
 
+/// Make the reference of `spec` (paths relative to `root`) and save it in `dir`; the record the command
+/// line prints (`what`: `shap-reference`, the directory, the reference's metadata, rows and precision).
+pub fn write_reference(root: &Path, spec: &ReferenceSpec, dir: &Path) -> Result<serde_json::Value> {
+    let command = format!(
+        "swarmlens bench --what shap --write-reference {} --reference-pairs {} --reference-rows {}",
+        dir.display(),
+        spec.pairs,
+        spec.rows
+    );
+    let stored = make_reference(root, spec, command)?;
+    stored.save(dir)?;
+    Ok(
+        serde_json::json!({"what": "shap-reference", "dir": dir.display().to_string(), "meta": stored.meta, "rows": stored.attribution.rows, "rms_value": stored.attribution.rms(), "rms_std_err": stored.attribution.rms_std_err()}),
+    )
+}
+
 /// Record, draw and explain the rows of `spec` (paths relative to `root`) with [`reference()`]; `command`
 /// is stored as the way to remake it.
 pub fn make_reference(
-    root: &std::path::Path,
+    root: &Path,
     spec: &ReferenceSpec,
     command: String,
 ) -> Result<StoredReference> {
-    let world = crate::world::World::load(root.join(&spec.world))?;
-    let model = crate::policy::model::Model::load(root.join(&spec.model))?;
+    let world = World::load(root.join(&spec.world))?;
+    let model = PolicyModel::load(root.join(&spec.model))?;
     let (rec, policy) = record_observations(
         &world,
         &model,
@@ -317,12 +211,12 @@ pub fn make_reference(
 }
 
 /// The actor file of `team` named by a model's `model.json`.
-fn actor_file(model: &crate::policy::model::Model, team: &str) -> Result<String> {
+fn actor_file(model: &PolicyModel, team: &str) -> Result<String> {
     model.card["teams"][team]["actor"]
         .as_str()
         .map(str::to_string)
         .ok_or_else(|| {
-            crate::error::Error::input(
+            Error::input(
                 model.dir.join("model.json"),
                 format!("teams.{team}"),
                 "actor",
@@ -334,15 +228,15 @@ fn actor_file(model: &crate::policy::model::Model, team: &str) -> Result<String>
 /// The model a stored reference was made for, loaded from `root` after checking that its actor file is
 /// unchanged (SHA-256) and that it reproduces the stored `f(x)` of every row and `E f`; the team's policy.
 pub fn reference_model(
-    root: &std::path::Path,
-    dir: &std::path::Path,
+    root: &Path,
+    dir: &Path,
     stored: &StoredReference,
-) -> Result<std::sync::Arc<crate::policy::model::TeamPolicy>> {
+) -> Result<Arc<TeamPolicy>> {
     let model_dir = root.join(&stored.meta.model);
     stored.check_model(model_dir.join(&stored.meta.actor), dir)?;
-    let model = crate::policy::model::Model::load(&model_dir)?;
+    let model = PolicyModel::load(&model_dir)?;
     let policy = model.team(&stored.meta.team).cloned().ok_or_else(|| {
-        crate::error::Error::input(
+        Error::input(
             dir.join("reference.json"),
             "reference",
             "team",
@@ -364,7 +258,7 @@ pub fn reference_model(
         )
         .fold(0.0, f64::max);
     if worst > 1e-5 {
-        return Err(crate::error::Error::input(
+        return Err(Error::input(
             dir.join("reference.json"),
             "attribution",
             "f_x",

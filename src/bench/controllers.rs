@@ -1,16 +1,62 @@
-//! Controller cost per agent-step, next to the physics.
+//! `--what controllers`: controller cost per agent-step, next to the physics.
 //!
 //! Every team of the world is driven by the controller measured (for the pursuit worlds: 50 prey and 3
 //! predators), one environment on one thread; only the controllers' `act` calls are timed, and `env.step`
 //! separately, so the two can be compared directly. Episodes restart when done.
 
-use super::capt::{Capt, CaptParams};
-use super::meanshift::{MeanShift, MeanShiftParams};
-use crate::control::{act_all, builtin, Controller};
+use super::{record, root, BenchOptions};
+use crate::baseline::capt::{Capt, CaptParams};
+use crate::baseline::meanshift::{MeanShift, MeanShiftParams};
+use crate::control::{act_all, Controller};
 use crate::error::Result;
+use crate::registry::builtin;
 use crate::task::Env;
 use crate::world::World;
+use serde::Serialize;
 use std::time::{Duration, Instant};
+
+/// One record of `controllers`: one controller in one world.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControllerRecord {
+    /// Always `controllers`.
+    pub what: &'static str,
+    /// The world file as given.
+    pub world: String,
+    /// Its SHA-256.
+    pub world_hash: String,
+    /// The controller's name (see [`bench_controllers`]), or `env.step`.
+    pub controller: String,
+    /// Nanoseconds per agent-step.
+    pub ns_per_agent_step: f64,
+}
+
+/// Measure [`bench_controllers`] on every world of `opts` (default: the pursuit baselines and the
+/// assembly rules, each in its shipped world: `worlds/pursuit_open.toml`, `worlds/star_assembly.toml`),
+/// `opts.steps` steps each.
+pub fn run(opts: &BenchOptions, emit: &mut dyn FnMut(serde_json::Value)) -> Result<()> {
+    let paths = if opts.worlds.is_empty() {
+        let root = root("worlds");
+        vec![
+            root.join("worlds/pursuit_open.toml"),
+            root.join("worlds/star_assembly.toml"),
+        ]
+    } else {
+        opts.worlds.clone()
+    };
+    for path in paths {
+        let w = World::load_with(&path, &opts.set)?;
+        for (name, ns) in bench_controllers(&w, opts.steps)? {
+            emit(record(&ControllerRecord {
+                what: "controllers",
+                world: path.display().to_string(),
+                world_hash: w.hash.clone(),
+                controller: name,
+                ns_per_agent_step: ns,
+            })?);
+        }
+    }
+    Ok(())
+}
 
 /// Nanoseconds per agent-step of each controller on `world` over `steps` steps: `zero`, `random`, and with
 /// default parameters `vicsek`, `reynolds`, `couzin`, or in an assembly world `meanshift`,
