@@ -6,7 +6,12 @@
 //! (see [`urdf`] for the derivation rules). A value none of them gives stays `None` with the source
 //! `"missing"`; [`RobotSpec::resolve`] then fails with an error naming it, for the drives that need it.
 
+mod overrides;
+mod sourced;
 pub mod urdf;
+
+pub use overrides::RobotOverrides;
+pub use sourced::Sourced;
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -31,39 +36,6 @@ impl std::str::FromStr for Drive {
             other => Err(format!(
                 "unknown drive {other:?} (expected \"holonomic\" or \"unicycle\")"
             )),
-        }
-    }
-}
-
-/// A value with the place it came from.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Sourced<T> {
-    /// The value, `None` when nothing gives it.
-    pub value: Option<T>,
-    /// Where it came from: `"world"`, `"extension"`, `"urdf:<rule>"` or `"missing"`.
-    pub source: String,
-}
-
-impl<T> Sourced<T> {
-    /// A value nobody gives.
-    pub fn missing() -> Self {
-        Sourced {
-            value: None,
-            source: "missing".into(),
-        }
-    }
-    /// A value from `source`.
-    pub fn from(value: T, source: impl Into<String>) -> Self {
-        Sourced {
-            value: Some(value),
-            source: source.into(),
-        }
-    }
-    /// Replace by `value` (with `source`) where it is `Some`.
-    pub fn overridden(self, value: Option<T>, source: &str) -> Self {
-        match value {
-            Some(v) => Sourced::from(v, source),
-            None => self,
         }
     }
 }
@@ -93,26 +65,6 @@ pub struct RobotSpec {
     pub max_turn_rate: Sourced<f64>,
     /// Linear drag coefficient c in N s/m: a force -c v.
     pub drag: Sourced<f64>,
-}
-
-/// Values a world file may set for a population, overriding the URDF's.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RobotOverrides {
-    /// Disc radius in m.
-    pub radius: Option<f64>,
-    /// Mass in kg.
-    pub mass: Option<f64>,
-    /// Drive kind.
-    pub drive: Option<Drive>,
-    /// Maximum force or thrust in N.
-    pub max_force: Option<f64>,
-    /// Maximum speed in m/s.
-    pub max_speed: Option<f64>,
-    /// Maximum turn rate in rad/s.
-    pub max_turn_rate: Option<f64>,
-    /// Linear drag coefficient in N s/m.
-    pub drag: Option<f64>,
 }
 
 /// A robot with every value the simulation needs.
@@ -160,18 +112,6 @@ impl RobotSpec {
     /// Load a robot from a URDF file (see [`urdf`] for the rules).
     pub fn from_urdf_file(path: impl Into<PathBuf>) -> Result<Self> {
         urdf::load(path.into())
-    }
-
-    /// Apply a world file's overrides (they take precedence over everything in the URDF).
-    pub fn with_overrides(mut self, o: &RobotOverrides) -> Self {
-        self.radius = self.radius.overridden(o.radius, "world");
-        self.mass = self.mass.overridden(o.mass, "world");
-        self.drive = self.drive.overridden(o.drive, "world");
-        self.max_force = self.max_force.overridden(o.max_force, "world");
-        self.max_speed = self.max_speed.overridden(o.max_speed, "world");
-        self.max_turn_rate = self.max_turn_rate.overridden(o.max_turn_rate, "world");
-        self.drag = self.drag.overridden(o.drag, "world");
-        self
     }
 
     /// The spec as one JSON object (values, with `*_source` keys naming where each came from).

@@ -1,0 +1,38 @@
+//! A world file's overrides of a robot's values, which take precedence over everything in the URDF.
+
+use super::{Drive, RobotSpec};
+use serde::{Deserialize, Serialize};
+
+/// Values a world file may set for a population, overriding the URDF's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotOverrides {
+    /// Disc radius in m.
+    pub radius: Option<f64>,
+    /// Mass in kg.
+    pub mass: Option<f64>,
+    /// Drive kind.
+    pub drive: Option<Drive>,
+    /// Maximum force or thrust in N.
+    pub max_force: Option<f64>,
+    /// Maximum speed in m/s.
+    pub max_speed: Option<f64>,
+    /// Maximum turn rate in rad/s.
+    pub max_turn_rate: Option<f64>,
+    /// Linear drag coefficient in N s/m.
+    pub drag: Option<f64>,
+}
+
+impl RobotSpec {
+    /// Apply a world file's overrides (they take precedence over everything in the URDF).
+    pub fn with_overrides(mut self, o: &RobotOverrides) -> Self {
+        self.radius = self.radius.overridden(o.radius, "world");
+        self.mass = self.mass.overridden(o.mass, "world");
+        self.drive = self.drive.overridden(o.drive, "world");
+        self.max_force = self.max_force.overridden(o.max_force, "world");
+        self.max_speed = self.max_speed.overridden(o.max_speed, "world");
+        self.max_turn_rate = self.max_turn_rate.overridden(o.max_turn_rate, "world");
+        self.drag = self.drag.overridden(o.drag, "world");
+        self
+    }
+}
