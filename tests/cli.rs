@@ -1098,3 +1098,93 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
         "nope",
     );
 }
+
+#[test]
+fn bench_repeat_runs_the_measurement_again_with_the_same_keys() {
+    let run = |repeat: &str| {
+        let o = swarmlens(&[
+            "bench",
+            "--what",
+            "sim",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--steps",
+            "3",
+            "--threads",
+            "1",
+            "--envs-per-thread",
+            "1",
+            "--repeat",
+            repeat,
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let keys = |v: &serde_json::Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+    let once = run("1");
+    let twice = run("2");
+    assert_eq!((once.len(), twice.len()), (2, 4));
+    assert_eq!(
+        keys(&once[0]),
+        [
+            "agent_steps_per_s",
+            "agents",
+            "envs",
+            "set",
+            "steps",
+            "threads",
+            "what",
+            "world",
+            "world_hash",
+            "worst_overlap"
+        ]
+    );
+    for (k, line) in twice.iter().enumerate() {
+        assert_eq!(keys(line), keys(&once[k % 2]));
+        assert_eq!(line["world_hash"], once[0]["world_hash"]);
+    }
+    assert_bad_input(&["bench", "--repeat", "0"], "--repeat: must be > 0");
+    assert_bad_input(
+        &["bench", "--what", "nothing"],
+        "--what: unknown measurement",
+    );
+}
+
+#[test]
+fn sim_help_lists_every_controller_and_an_unknown_one_names_the_flag() {
+    let o = swarmlens(&["sim", "--help"]);
+    assert!(o.status.success());
+    let help = String::from_utf8_lossy(&o.stdout);
+    for c in swarmlens::registry::CONTROLLERS {
+        assert!(
+            help.contains(c.name) && help.contains(c.description),
+            "{help}"
+        );
+    }
+    let dir = common::tempdir();
+    assert_bad_input(
+        &[
+            "sim",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--controller",
+            "boids",
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ],
+        "--controller: unknown controller \"boids\" (known: zero, random, policy",
+    );
+    assert_bad_input(
+        &[
+            "obs",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--team",
+            "wolves",
+        ],
+        "--team: unknown team \"wolves\"",
+    );
+}
