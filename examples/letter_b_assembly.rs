@@ -1,8 +1,10 @@
 //! The shipped assembly policy (the same as for the star) fills the letter B, in `runs/letter_b_assembly/`.
 //!
 //! `cargo run --release --example letter_b_assembly`
+mod common;
+
 fn main() {
-    swarmlens::explain::report::run_example(
+    common::run_example(
         "letter_b_assembly",
         "worlds/letter_b_assembly.toml",
         &["task.shield_range=1.01"], // the safety shield the shipped model is deployed with

@@ -7,8 +7,10 @@
 //!
 //! `cargo run --release --example pursuit_open -- --model models/pursuit_open`: the prey trained at the
 //! paper's turning cost, which herd but do not gather on the boundary.
+mod common;
+
 fn main() {
-    swarmlens::explain::report::run_example(
+    common::run_example(
         "pursuit_open",
         "worlds/pursuit_open.toml",
         &[],

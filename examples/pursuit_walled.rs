@@ -2,8 +2,10 @@
 //! over time (milling: swirling), a GIF and a summary, in `runs/pursuit_walled/`.
 //!
 //! `cargo run --release --example pursuit_walled`
+mod common;
+
 fn main() {
-    swarmlens::explain::report::run_example(
+    common::run_example(
         "pursuit_walled",
         "worlds/pursuit_walled.toml",
         &[],

@@ -2,8 +2,10 @@
 //! outside the shape over time, an animated GIF of the run and a summary, in `runs/star_assembly/`.
 //!
 //! `cargo run --release --example star_assembly`
+mod common;
+
 fn main() {
-    swarmlens::explain::report::run_example(
+    common::run_example(
         "star_assembly",
         "worlds/star_assembly.toml",
         &["task.shield_range=1.01"], // the safety shield the shipped model is deployed with

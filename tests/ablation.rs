@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 use swarmlens::control::{Controller, Zero};
-use swarmlens::explain::ablation::FixedChannels;
+use swarmlens::study::ablation::FixedChannels;
 use swarmlens::policy::model::Model;
 
 use common::swarmlens;

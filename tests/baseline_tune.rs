@@ -2,8 +2,9 @@
 
 mod common;
 
-use swarmlens::baseline::tune::{
-    episode_catches, header, parse_list, parse_seeds, tune_all, tune_flee, FleeGrid, TuneSettings,
+use swarmlens::cli::study::{parse_list, parse_seeds};
+use swarmlens::study::tune_baselines::{
+    episode_catches, header, tune_all, tune_flee, FleeGrid, TuneSettings,
 };
 use swarmlens::baseline::{bench_controllers, Baseline, BaselineConfig, Flee};
 use swarmlens::control::{Controller, Random, Zero};

@@ -2,8 +2,12 @@
 //! what it writes, that it repeats, and its command line.
 
 mod common;
+// the examples' harness, as the scene examples include it
+#[allow(dead_code)]
+#[path = "../examples/common/mod.rs"]
+mod harness;
 
-use swarmlens::explain::report::{run_report, ExampleArgs};
+use harness::{run_report, ExampleArgs};
 
 fn report(out: &std::path::Path, seed: u64) -> serde_json::Value {
     let root = common::root();

@@ -31,8 +31,8 @@
 //! `f = sum_k (1 - d_k / radius) (-u_k)`, and the steered direction is `unit(d_social) + gain * f`, where
 //! `d_social` is the model's own desired direction (the current heading when the model has no preference).
 //! Threats are the predator team for the prey team of a pursuit world, every other team in a world without
-//! a task, and nobody otherwise. `gain` and `radius` are tuned by [`tune::tune_flee`] on one grid for every
-//! baseline ([`tune::FleeGrid::default`]).
+//! a task, and nobody otherwise. `gain` and `radius` are tuned by [`crate::study::tune_baselines::tune_flee`] on one
+//! grid for every baseline ([`crate::study::tune_baselines::FleeGrid::default`]).
 //!
 //! ## Wall avoidance
 //! None of the papers has walls either (the kinematic settings are periodic or open). In a walled arena every
@@ -51,7 +51,6 @@ pub mod kinematic;
 pub mod meanshift;
 pub mod neighbours;
 pub mod reynolds;
-pub mod tune;
 pub mod vicsek;
 
 pub use bench::bench_controllers;

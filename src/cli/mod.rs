@@ -6,6 +6,7 @@ pub mod bench;
 pub mod eval;
 pub mod explain;
 pub mod sim;
+pub mod study;
 
 use crate::error::{Error, Result};
 use crate::robot::RobotSpec;
@@ -76,40 +77,11 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// The explanation figures: ARM, SGM, Voronoi boundary distances, critic statistics.
     Explain(Box<explain::ExplainArgs>),
-    /// Tune the baselines' predator-avoidance gain and radius (the same grid for each) for the fewest catches
-    /// per prey-step against a model's predators on fixed validation seeds; writes the tuned parameters.
-    TuneBaselines {
-        /// The model whose predators the prey must escape.
-        #[arg(long)]
-        model: PathBuf,
-        /// The pursuit world.
-        #[arg(long)]
-        world: PathBuf,
-        /// Parameters to start from (default: the documented defaults).
-        #[arg(long)]
-        controller_config: Option<PathBuf>,
-        /// The TOML file to write (usable as `--controller-config`).
-        #[arg(long)]
-        out: PathBuf,
-        /// The starting grid's gains, comma-separated (default: `FleeGrid::default()`).
-        #[arg(long)]
-        gains: Option<String>,
-        /// The starting grid's radii in m, comma-separated (default: `FleeGrid::default()`).
-        #[arg(long)]
-        radii: Option<String>,
-        /// Validation seeds: a list and/or inclusive ranges, e.g. `10001-10005` (the default).
-        #[arg(long)]
-        seeds: Option<String>,
-        /// Steps per episode (default 500).
-        #[arg(long)]
-        steps: Option<u64>,
-        /// At most this many grid extensions toward a best point on the grid's edge (default 4).
-        #[arg(long)]
-        extend: Option<usize>,
-        /// Worker threads (default: rayon's, one per core).
-        #[arg(long)]
-        threads: Option<usize>,
-    },
+    /// Studies: ablations, snapshot selection, the baselines' and the mean-shift rule's tuning.
+    Study(study::StudyArgs),
+    /// The same as `study tune-baselines`: tune the baselines' predator avoidance against a model's
+    /// predators.
+    TuneBaselines(study::TuneBaselinesArgs),
     /// Draw the learning curve of a training log.
     Curve {
         /// The training log (`DIR/log.csv`).
@@ -160,13 +132,6 @@ pub fn parse_error_line(e: &clap::Error) -> String {
         .join(" ")
 }
 
-/// `Err` naming the flag `--name` unless `values` can be that axis of `tune-baselines`' starting grid
-/// ([`crate::baseline::tune::FleeGrid::check_list`]).
-fn grid_list(name: &str, values: &[f64]) -> Result<()> {
-    crate::baseline::tune::FleeGrid::check_list(name, values)
-        .map_err(|m| Error::input(format!("--{name}"), "command line", name, m))
-}
-
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -204,72 +169,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => eval::run(&a),
         Command::Explain(a) => explain::run(&a),
         Command::Curve { log, out } => crate::train::plot_log(&log, &out),
-        Command::TuneBaselines {
-            model,
-            world,
-            controller_config,
-            out,
-            gains,
-            radii,
-            seeds,
-            steps,
-            extend,
-            threads,
-        } => {
-            use crate::baseline::tune;
-            let w = World::load(&world)?;
-            let m = crate::policy::model::Model::load(&model)?;
-            let base = controller_config
-                .as_deref()
-                .map(crate::baseline::BaselineConfig::load)
-                .transpose()?
-                .unwrap_or_default();
-            let mut s = tune::TuneSettings::default();
-            if let Some(g) = gains {
-                s.grid.gains = tune::parse_list("gains", &g)?;
-                grid_list("gains", &s.grid.gains)?;
-            }
-            if let Some(r) = radii {
-                s.grid.radii = tune::parse_list("radii", &r)?;
-                grid_list("radii", &s.grid.radii)?;
-            }
-            if steps == Some(0) {
-                return Err(Error::input(
-                    "--steps",
-                    "command line",
-                    "steps",
-                    "must be > 0",
-                ));
-            }
-            if let Some(x) = seeds {
-                s.seeds = tune::parse_seeds(&x)?;
-            }
-            s.steps = steps.unwrap_or(s.steps);
-            s.extend = extend.unwrap_or(s.extend);
-            let factory =
-                |env: &Env, t: usize, _seed: u64| -> Result<Box<dyn crate::control::Controller>> {
-                    Ok(Box::new(crate::policy::model::PolicyController::new(
-                        m.for_team(env, t)?,
-                    )))
-                };
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads.unwrap_or(0))
-                .build()
-                .map_err(|e| Error::Invalid(e.to_string()))?;
-            let (cfg, report) = pool.install(|| tune::tune_all(&w, &base, &factory, &s))?;
-            let text = toml::to_string(&cfg).map_err(|e| Error::Invalid(e.to_string()))?;
-            let head = tune::header(
-                &report,
-                &model.display().to_string(),
-                &world.display().to_string(),
-            );
-            crate::io::write_atomic(&out, format!("{head}{text}").as_bytes())?;
-            println!(
-                "{}",
-                serde_json::to_string(&report).map_err(|e| Error::Invalid(e.to_string()))?
-            );
-            Ok(())
-        }
+        Command::Study(a) => study::run(&a),
+        Command::TuneBaselines(a) => study::tune_baselines(&a),
         Command::Train {
             config,
             out,

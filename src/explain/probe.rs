@@ -53,6 +53,17 @@ impl Default for ProbeState {
     }
 }
 
+impl ProbeState {
+    /// `fixed`, `nearest` or `mean` (the name it is parsed from).
+    pub fn name(&self) -> &'static str {
+        match self {
+            ProbeState::Fixed { .. } => "fixed",
+            ProbeState::Nearest => "nearest",
+            ProbeState::Mean => "mean",
+        }
+    }
+}
+
 impl std::str::FromStr for ProbeState {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
@@ -60,12 +71,9 @@ impl std::str::FromStr for ProbeState {
             "nearest" => Ok(ProbeState::Nearest),
             "mean" => Ok(ProbeState::Mean),
             "fixed" => Ok(ProbeState::default()),
-            o => Err(Error::input(
-                "--state",
-                "command line",
-                "state",
-                format!("unknown probe state {o:?} (nearest, mean, fixed)"),
-            )),
+            o => Err(Error::Invalid(format!(
+                "unknown probe state {o:?} (nearest, mean, fixed)"
+            ))),
         }
     }
 }

@@ -4,7 +4,17 @@
 //! `d = min_j (|p - b_j|^2 - |p - a|^2) / (2 |a - b_j|)`, the distance to the nearest bisector, which is the
 //! distance to the boundary of `a`'s Voronoi cell.
 
+use crate::task::{Env, Snapshot};
 use crate::world::Arena;
+
+/// Positions of the predators of a snapshot (the team named `predator`).
+pub fn predators(snap: &Snapshot, env: &Env) -> Vec<[f64; 2]> {
+    let pred = env.team_names().iter().position(|t| t == "predator");
+    (0..snap.teams.len())
+        .filter(|&i| Some(snap.teams[i]) == pred)
+        .map(|i| snap.state.positions[i])
+        .collect()
+}
 
 /// The predator images relevant on `arena`: the predators themselves, plus their 8 periodic copies on the
 /// torus.

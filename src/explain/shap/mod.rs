@@ -168,12 +168,9 @@ impl std::str::FromStr for Method {
             "exact" => Ok(Method::Exact),
             "kernel" => Ok(Method::Kernel(KernelConfig::default())),
             "permutation" => Ok(Method::Permutation(PermutationConfig::default())),
-            o => Err(Error::input(
-                "method",
-                "command line",
-                "method",
-                format!("unknown SHAP method {o:?} (exact, kernel, permutation)"),
-            )),
+            o => Err(Error::Invalid(format!(
+                "unknown SHAP method {o:?} (exact, kernel, permutation)"
+            ))),
         }
     }
 }

@@ -1,131 +1,19 @@
-//! Short reports of one run of a shipped model, used by the examples (`cargo run --release --example
-//! star_assembly`, …): critic or actor ARMs at a few steps, statistics over time, an animated GIF and a
-//! summary, written into one folder.
+//! The scene examples' shared harness (`cargo run --release --example star_assembly`, ...): one run of a
+//! shipped model written into one folder: critic or actor ARMs at a few steps, statistics over time, an
+//! animated GIF and a summary. Each scene example includes it with `mod common;`.
 
-use super::arm::{arm, ArmOutput, ArmSpec, Map};
-use super::probe::ProbeState;
-use crate::control::Controller;
-use crate::error::{Error, Result};
-use crate::io::{create_dir, write_atomic};
-use crate::plot::{
-    heatmap, line_plot, Extent, Frame, GifWriter, HeatMap, LinePlot, Marker, MarkerKind, Series,
-};
-use crate::policy::model::{Model, PolicyController};
-use crate::task::{Env, Snapshot, Task};
-use crate::world::World;
 use std::path::{Path, PathBuf};
-
-/// Mean and top-10% mean of a critic map inside and outside the target shape:
-/// `[in_mean, out_mean, in_top10, out_top10]`.
-pub fn in_out_stats(map: &Map, snap: &Snapshot) -> Option<[f64; 4]> {
-    let Task::Assembly(a) = &snap.task else {
-        return None;
-    };
-    let (mut inside, mut outside) = (Vec::new(), Vec::new());
-    for (c, v) in map.centers().iter().zip(&map.values) {
-        if a.shape().is_inside(*c) {
-            inside.push(*v)
-        } else {
-            outside.push(*v)
-        }
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let top = |v: &mut Vec<f64>| {
-        v.sort_by(|x, y| y.total_cmp(x));
-        let n = (v.len() / 10).max(1).min(v.len().max(1));
-        v.iter().take(n).sum::<f64>() / n as f64
-    };
-    Some([
-        mean(&inside),
-        mean(&outside),
-        top(&mut inside),
-        top(&mut outside),
-    ])
-}
-
-/// The agents of a snapshot as plot markers (predators as triangles; headings for unicycles).
-pub fn markers(snap: &Snapshot, env: &Env) -> Vec<Marker> {
-    let pred = env.team_names().iter().position(|t| t == "predator");
-    (0..snap.state.positions.len())
-        .map(|i| {
-            let p = snap.state.positions[i];
-            let heading = if matches!(snap.task, Task::Pursuit(_)) {
-                Some(snap.state.headings[i])
-            } else {
-                None
-            };
-            Marker {
-                kind: if Some(snap.teams[i]) == pred {
-                    MarkerKind::Triangle
-                } else {
-                    MarkerKind::Circle
-                },
-                x: p[0],
-                y: p[1],
-                heading,
-                radius_m: env.sim().agents()[i].robot.radius,
-            }
-        })
-        .collect()
-}
-
-/// Positions of the predators of a snapshot (the team named `predator`).
-pub fn predators(snap: &Snapshot, env: &Env) -> Vec<[f64; 2]> {
-    let pred = env.team_names().iter().position(|t| t == "predator");
-    (0..snap.teams.len())
-        .filter(|&i| Some(snap.teams[i]) == pred)
-        .map(|i| snap.state.positions[i])
-        .collect()
-}
-
-/// Draw `map` over the snapshot's arena as a heat map: contour lines at 4 levels, the agents, the
-/// predators' Voronoi edges, the target shape's outline and `trails` (polylines; NaN points break them).
-#[allow(clippy::too_many_arguments)]
-pub fn draw_map(
-    path: std::path::PathBuf,
-    map: &Map,
-    snap: &Snapshot,
-    env: &Env,
-    title: &str,
-    label: &str,
-    trails: Vec<Vec<[f64; 2]>>,
-) -> Result<()> {
-    let [x0, x1, y0, y1] = map.extent;
-    let mut h = HeatMap::new(
-        map.values.clone(),
-        map.nx,
-        map.ny,
-        Extent::new(x0, x1, y0, y1),
-    );
-    h.title = title.to_string();
-    h.x_label = "x (m)".into();
-    h.y_label = "y (m)".into();
-    h.value_label = label.into();
-    let finite: Vec<f64> = map
-        .values
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .collect();
-    if let (Some(lo), Some(hi)) = (
-        finite.iter().copied().reduce(f64::min),
-        finite.iter().copied().reduce(f64::max),
-    ) {
-        if hi > lo {
-            h.contour_levels = (1..5).map(|k| lo + (hi - lo) * k as f64 / 5.0).collect();
-        }
-    }
-    h.markers = markers(snap, env);
-    let preds = predators(snap, env);
-    if preds.len() >= 2 {
-        h.voronoi = super::voronoi::edges(env.sim().arena(), &preds);
-    }
-    if let Task::Assembly(a) = &snap.task {
-        h.outline = a.shape().outline();
-    }
-    h.trajectories = trails;
-    heatmap(path, &h)
-}
+use swarmlens::control::Controller;
+use swarmlens::error::{Error, Result};
+use swarmlens::explain::arm::{arm, ArmOutput, ArmSpec};
+use swarmlens::explain::figure::draw::{draw_map, markers};
+use swarmlens::explain::probe::ProbeState;
+use swarmlens::explain::shape_stats::in_out_stats;
+use swarmlens::io::{create_dir, write_atomic};
+use swarmlens::plot::{line_plot, Extent, Frame, GifWriter, LinePlot, Series};
+use swarmlens::policy::model::{Model, PolicyController};
+use swarmlens::task::{Env, Task};
+use swarmlens::world::World;
 
 /// Run `model` in `world` for `steps` steps from `seed`, writing into `out`: ARMs (`output` of team `team`)
 /// at `map_steps`, `stats.png`/`stats.csv` (assembly: critic in/out-shape statistics every 10 steps;
@@ -294,7 +182,7 @@ pub fn run_report(
         "gif": "run.gif",
         "seconds": start.elapsed().as_secs_f64(),
     });
-    crate::io::write_json(out.join("summary.json"), &summary)?;
+    swarmlens::io::write_json(out.join("summary.json"), &summary)?;
     Ok(summary)
 }
 
@@ -379,9 +267,7 @@ impl ExampleArgs {
             out: Path::new("runs").join(name),
             sets: Vec::new(),
         };
-        let bad = |field: &str, why: String| {
-            Error::input(format!("--{field}"), "command line", field, why)
-        };
+        let bad = |field: &str, why: String| Error::flag(format!("--{field}"), why);
         let mut it = args.into_iter();
         while let Some(flag) = it.next() {
             let mut value = |f: &str| {
@@ -398,56 +284,14 @@ impl ExampleArgs {
                         .parse()
                         .map_err(|_| bad("seed", format!("{v:?} is not a seed")))?;
                 }
-                o => return Err(Error::input(
-                    o,
-                    "command line",
-                    "argument",
-                    "unknown (the examples take --model DIR, --seed N, --out DIR, --set KEY=VALUE)",
-                )),
+                o => {
+                    return Err(Error::flag(
+                        o,
+                        "unknown argument (the examples take --model DIR, --seed N, --out DIR, --set KEY=VALUE)",
+                    ))
+                }
             }
         }
         Ok(a)
     }
-}
-
-/// Mean distance to the shape's outline of the top 10% critic cells inside the shape (assembly), in m.
-pub fn top_cells_boundary_distance(map: &Map, snap: &Snapshot) -> Option<f64> {
-    let Task::Assembly(a) = &snap.task else {
-        return None;
-    };
-    let outline = a.shape().outline();
-    let mut cells: Vec<([f64; 2], f64)> = map
-        .centers()
-        .into_iter()
-        .zip(map.values.iter().copied())
-        .filter(|(c, _)| a.shape().is_inside(*c))
-        .collect();
-    if cells.is_empty() || outline.is_empty() {
-        return None;
-    }
-    cells.sort_by(|x, y| y.1.total_cmp(&x.1));
-    let n = (cells.len() / 10).max(1);
-    let seg = |p: [f64; 2], s: &[[f64; 2]; 2]| {
-        let (a, b) = (s[0], s[1]);
-        let d = [b[0] - a[0], b[1] - a[1]];
-        let l2 = d[0] * d[0] + d[1] * d[1];
-        let t = if l2 > 0.0 {
-            (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        ((p[0] - a[0] - t * d[0]).powi(2) + (p[1] - a[1] - t * d[1]).powi(2)).sqrt()
-    };
-    Some(
-        cells[..n]
-            .iter()
-            .map(|(c, _)| {
-                outline
-                    .iter()
-                    .map(|s| seg(*c, s))
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .sum::<f64>()
-            / n as f64,
-    )
 }

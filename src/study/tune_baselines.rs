@@ -1,4 +1,4 @@
-//! Tuning of the predator-avoidance term ([`super::Flee`]): the same grid and the same objective for every
+//! Tuning of the predator-avoidance term ([`crate::baseline::Flee`]): the same grid and the same objective for every
 //! baseline, so that the comparison with the learned prey is fair.
 //!
 //! Objective: fewest catches per prey-step, i.e. the number of predator-prey pairs in contact summed over the
@@ -15,7 +15,7 @@
 //! points are scored for **every** baseline, so all baselines are always scored on one and the same grid.
 //! This repeats at most [`TuneSettings::extend`] times. Gain 0 (no fleeing) is the grid's closed lower end.
 
-use super::{Baseline, BaselineConfig, Flee};
+use crate::baseline::{Baseline, BaselineConfig, Flee};
 use crate::control::Controller;
 use crate::error::{Error, Result};
 use crate::task::{Env, Task};
@@ -424,59 +424,6 @@ fn best_of(grid: &FleeGrid, score: impl Fn(Flee) -> f64) -> FleeScore {
         }
     }
     best.expect("a validated grid has points")
-}
-
-/// A comma-separated list of numbers from the command line (`0,0.5,1`); errors name the option.
-pub fn parse_list(option: &str, text: &str) -> Result<Vec<f64>> {
-    text.split(',')
-        .map(str::trim)
-        .filter(|t| !t.is_empty())
-        .map(|t| {
-            t.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    Error::input(
-                        format!("--{option}"),
-                        "command line",
-                        option,
-                        format!("{t:?} is not a finite number (in {text:?})"),
-                    )
-                })
-        })
-        .collect()
-}
-
-/// Seeds from the command line: a comma-separated list of seeds and inclusive ranges (`10001-10005,7`).
-pub fn parse_seeds(text: &str) -> Result<Vec<u64>> {
-    let bad = |t: &str| {
-        Error::input(
-            "--seeds",
-            "command line",
-            "seeds",
-            format!("{t:?} is neither a seed nor a range A-B with A <= B (in {text:?})"),
-        )
-    };
-    let mut out = Vec::new();
-    for t in text.split(',').map(str::trim).filter(|t| !t.is_empty()) {
-        match t.split_once('-') {
-            Some((a, b)) => {
-                let (a, b) = (
-                    a.trim().parse::<u64>().map_err(|_| bad(t))?,
-                    b.trim().parse::<u64>().map_err(|_| bad(t))?,
-                );
-                if a > b {
-                    return Err(bad(t));
-                }
-                out.extend(a..=b);
-            }
-            None => out.push(t.parse::<u64>().map_err(|_| bad(t))?),
-        }
-    }
-    if out.is_empty() {
-        return Err(bad(text));
-    }
-    Ok(out)
 }
 
 /// The comment block at the head of a tuned parameter file: what was tuned against what, on which grid and

@@ -1,0 +1,159 @@
+//! The study's training runs: one config per variant and training seed, trained (or resumed) as child
+//! processes of the swarmlens binary, a few at a time.
+
+use super::Study;
+use crate::error::{Error, Result};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One training run of the study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Run {
+    /// The variant.
+    pub variant: String,
+    /// The training seed.
+    pub seed: u64,
+    /// `DIR/runs/VARIANT/seedS`.
+    pub dir: PathBuf,
+    /// `existing` (its model was there), `trained` or `resumed`.
+    pub status: String,
+    /// Wall-clock seconds of the training done now.
+    pub seconds: f64,
+}
+
+/// Write every run's config and train those without a model with `exe train` (the swarmlens binary),
+/// `parallel` at a time; returns the runs.
+pub fn train_all(study: &Study, out: &Path, exe: &Path) -> Result<Vec<Run>> {
+    let mut runs = Vec::new();
+    let mut todo = Vec::new();
+    for v in &study.cfg.variants {
+        for &seed in &study.cfg.train_seeds {
+            let dir = out.join("runs").join(&v.name).join(format!("seed{seed}"));
+            crate::io::create_dir(&dir)?;
+            let cfg = study.train_config(v, seed);
+            let text = format!(
+                "# written by `swarmlens explain ablation --config {}`: variant {}, training seed {seed}\n{}",
+                study.path.display(),
+                v.name,
+                toml::to_string(&cfg).map_err(|e| Error::Invalid(e.to_string()))?
+            );
+            let path = dir.join("train.toml");
+            let has_model = dir.join("model").join("model.json").exists();
+            if let Ok(old) = std::fs::read_to_string(&path) {
+                if body(&old) != body(&text) && (has_model || dir.join("checkpoint").exists()) {
+                    return Err(Error::input(
+                        &path,
+                        "ablation",
+                        "train.toml",
+                        format!(
+                            "this run was made from another config than {} now asks for (variant {}, seed {seed}); remove {} or use another --out",
+                            study.path.display(),
+                            v.name,
+                            dir.display()
+                        ),
+                    ));
+                }
+            }
+            crate::io::write_atomic(&path, text.as_bytes())?;
+            let run = Run {
+                variant: v.name.clone(),
+                seed,
+                dir: dir.clone(),
+                status: "existing".into(),
+                seconds: 0.0,
+            };
+            if !has_model {
+                todo.push(runs.len());
+            }
+            runs.push(run);
+        }
+    }
+    // `parallel` workers take the next run as soon as theirs ends
+    let parallel = study.parallel().min(todo.len()).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Vec<(usize, Trained)>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..parallel)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        let Some(&i) = todo.get(k) else { break };
+                        let r = train_one(exe, &runs[i].dir);
+                        let failed = r.is_err();
+                        done.push((i, r));
+                        if failed {
+                            break;
+                        }
+                    }
+                    done
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![(
+                        usize::MAX,
+                        Err(Error::Invalid("training thread panicked".into())),
+                    )]
+                })
+            })
+            .collect()
+    });
+    for (i, r) in results.into_iter().flatten() {
+        let (status, seconds) = r?;
+        runs[i].status = status;
+        runs[i].seconds = seconds;
+    }
+    Ok(runs)
+}
+
+/// A training run's outcome: its status (`trained` or `resumed`) and wall-clock seconds.
+type Trained = Result<(String, f64)>;
+
+/// A config's text without its comment lines.
+fn body(text: &str) -> String {
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Train (or resume) the run in `dir`; its output goes to `dir/train.log`.
+fn train_one(exe: &Path, dir: &Path) -> Result<(String, f64)> {
+    let resume = dir.join("checkpoint").join("counters.json").exists();
+    let log_path = dir.join("train.log");
+    let log = std::fs::File::create(&log_path).map_err(|e| Error::io(&log_path, e))?;
+    let err = log.try_clone().map_err(|e| Error::io(&log_path, e))?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.arg("train")
+        .arg("--config")
+        .arg(dir.join("train.toml"))
+        .arg("--out")
+        .arg(dir)
+        .stdout(log)
+        .stderr(err);
+    if resume {
+        cmd.arg("--resume");
+    }
+    let start = std::time::Instant::now();
+    let status = cmd.status().map_err(|e| Error::io(exe, e))?;
+    if !status.success() {
+        let tail: String = std::fs::read_to_string(&log_path)
+            .unwrap_or_default()
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("")
+            .to_string();
+        return Err(Error::Invalid(format!(
+            "training {} failed ({status}): {tail} (log: {})",
+            dir.display(),
+            log_path.display()
+        )));
+    }
+    let status = if resume { "resumed" } else { "trained" };
+    Ok((status.into(), start.elapsed().as_secs_f64()))
+}
