@@ -5,8 +5,8 @@ mod common;
 
 use std::path::Path;
 use swarmlens::control::{Controller, Zero};
-use swarmlens::study::ablation::FixedChannels;
 use swarmlens::policy::model::Model;
+use swarmlens::study::ablation::FixedChannels;
 
 use common::swarmlens;
 

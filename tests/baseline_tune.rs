@@ -2,12 +2,12 @@
 
 mod common;
 
+use swarmlens::baseline::{bench_controllers, Baseline, BaselineConfig, Flee};
 use swarmlens::cli::study::{parse_list, parse_seeds};
+use swarmlens::control::{Controller, Random, Zero};
 use swarmlens::study::tune_baselines::{
     episode_catches, header, tune_all, tune_flee, FleeGrid, TuneSettings,
 };
-use swarmlens::baseline::{bench_controllers, Baseline, BaselineConfig, Flee};
-use swarmlens::control::{Controller, Random, Zero};
 use swarmlens::task::Env;
 use swarmlens::Result;
 

@@ -807,7 +807,7 @@ fn explain_refuses_what_its_figure_cannot_use_before_writing_and_without_a_panic
             &[
                 "--seeds", "1", "--steps", "5", "--step", "2,4", "--grid", "4",
             ][..],
-            "--grid",
+            "finer grid",
         ),
         (
             "critic",

@@ -87,7 +87,10 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let s = summary::summary(&o, &r);
     create_dir(&a.out)?;
     figure::nearest_prey(&a.out, &o, &r)?;
-    write_atomic(a.out.join("metrics.csv"), summary::metrics_csv(&r).as_bytes())?;
+    write_atomic(
+        a.out.join("metrics.csv"),
+        summary::metrics_csv(&r).as_bytes(),
+    )?;
     write_atomic(
         a.out.join("metrics_by_step.csv"),
         summary::metrics_by_step_csv(&r).as_bytes(),

@@ -396,7 +396,8 @@ fn arm_options(a: &ExplainArgs) -> Result<ArmOptions> {
         channel: a.channel.clone(),
         state: state(a)?,
     };
-    arm::output(&o.scene.setup(o.seed)?, &o.channel).map_err(|e| on_flag("channel", &a.channel, e))?;
+    arm::output(&o.scene.setup(o.seed)?, &o.channel)
+        .map_err(|e| on_flag("channel", &a.channel, e))?;
     Ok(o)
 }
 
@@ -445,9 +446,8 @@ fn shap_figure(a: &ExplainArgs, out: &Path) -> Result<serde_json::Value> {
     }
     let input = match &a.mlp {
         Some(file) => {
-            let activation = |name: &str, v: &str| {
-                v.parse::<Activation>().map_err(|e| on_flag(name, v, e))
-            };
+            let activation =
+                |name: &str, v: &str| v.parse::<Activation>().map_err(|e| on_flag(name, v, e));
             let hidden = activation("hidden_activation", &a.hidden_activation)?;
             let output = activation("output_activation", &a.output_activation)?;
             let background = a
@@ -478,9 +478,13 @@ fn shap_figure(a: &ExplainArgs, out: &Path) -> Result<serde_json::Value> {
 /// Run `swarmlens explain`.
 pub fn run(a: &ExplainArgs) -> Result<()> {
     check_args(a)?;
-    write_summary(&a.out, a.world.as_deref(), a.model.as_deref(), &a.set, || {
-        figure(a)
-    })
+    write_summary(
+        &a.out,
+        a.world.as_deref(),
+        a.model.as_deref(),
+        &a.set,
+        || figure(a),
+    )
 }
 
 /// Run `figure` into `out` (created; removed again if the figure fails before writing to it), then write

@@ -6,9 +6,9 @@ use super::explain::{on_flag, write_summary};
 use crate::error::{Error, Result};
 use crate::explain::probe::ProbeState;
 use crate::study::select::{self, SelectOptions, Target};
+use crate::study::table;
 use crate::study::tune_baselines::{self, FleeGrid, TuneSettings};
 use crate::study::tune_meanshift::{self, MeanShiftGrid, Score, TuneMeanShift, KEYS};
-use crate::study::table;
 use crate::task::Env;
 use crate::world::World;
 use clap::{Args, Subcommand, ValueEnum};
@@ -320,13 +320,14 @@ pub fn tune_baselines(a: &TuneBaselinesArgs) -> Result<()> {
     }
     s.steps = a.steps.unwrap_or(s.steps);
     s.extend = a.extend.unwrap_or(s.extend);
-    let factory = |env: &Env, t: usize, _seed: u64| -> Result<Box<dyn crate::control::Controller>> {
-        Ok(Box::new(crate::policy::model::PolicyController::new(
-            m.for_team(env, t)?,
-        )))
-    };
-    let (cfg, report) =
-        pool(a.threads.unwrap_or(0))?.install(|| tune_baselines::tune_all(&w, &base, &factory, &s))?;
+    let factory =
+        |env: &Env, t: usize, _seed: u64| -> Result<Box<dyn crate::control::Controller>> {
+            Ok(Box::new(crate::policy::model::PolicyController::new(
+                m.for_team(env, t)?,
+            )))
+        };
+    let (cfg, report) = pool(a.threads.unwrap_or(0))?
+        .install(|| tune_baselines::tune_all(&w, &base, &factory, &s))?;
     let text = toml::to_string(&cfg).map_err(|e| Error::Invalid(e.to_string()))?;
     let head = tune_baselines::header(
         &report,

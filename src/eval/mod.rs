@@ -132,7 +132,13 @@ pub fn run_episodes_with(
         env.reset(o.seed + k)?;
         let mut ctls = adjust(
             &env,
-            crate::control::build(&spec, &env, o.seed + k, model.as_ref(), o.baselines.as_ref())?,
+            crate::control::build(
+                &spec,
+                &env,
+                o.seed + k,
+                model.as_ref(),
+                o.baselines.as_ref(),
+            )?,
         )?;
         let mut acts = vec![Vec::new(); env.team_names().len()];
         let mut ep = vec![env.metrics()];

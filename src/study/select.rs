@@ -152,10 +152,8 @@ impl Scratch {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos())
             .unwrap_or(0);
-        let dir = std::env::temp_dir().join(format!(
-            "swarmlens-select-{}-{nanos}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("swarmlens-select-{}-{nanos}", std::process::id()));
         crate::io::create_dir(&dir)?;
         Ok(Scratch(dir))
     }
@@ -402,17 +400,17 @@ pub fn select(o: &SelectOptions, mut on_row: impl FnMut(&Row)) -> Result<Selecti
         o.run.join("selection.csv"),
         table::csv(&s.rows, table::repr).as_bytes(),
     )?;
-    crate::io::write_atomic(o.run.join("selection.json"), choice_json(o, &s, true).as_bytes())?;
+    crate::io::write_atomic(
+        o.run.join("selection.json"),
+        choice_json(o, &s, true).as_bytes(),
+    )?;
     Ok(s)
 }
 
 /// The choice as JSON: the chosen directory, the validation seeds (first and last), the episodes, the
 /// overrides and the chosen row's figures; indented (`selection.json`) or on one line.
 pub fn choice_json(o: &SelectOptions, s: &Selection, indented: bool) -> String {
-    let seeds = [
-        o.seed.to_string(),
-        (o.seed + o.episodes - 1).to_string(),
-    ];
+    let seeds = [o.seed.to_string(), (o.seed + o.episodes - 1).to_string()];
     let set: Vec<String> = o.set.iter().map(|x| table::json_string(x)).collect();
     let row = &s.rows[s.chosen];
     let items = [

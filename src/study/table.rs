@@ -101,9 +101,7 @@ pub fn json_cell(c: &Cell) -> String {
     match c {
         Cell::Int(i) => i.to_string(),
         Cell::Float(x) if x.is_nan() => "NaN".into(),
-        Cell::Float(x) if x.is_infinite() => {
-            if *x > 0.0 { "Infinity" } else { "-Infinity" }.into()
-        }
+        Cell::Float(x) if x.is_infinite() => if *x > 0.0 { "Infinity" } else { "-Infinity" }.into(),
         Cell::Float(x) => repr(*x),
         Cell::Text(t) => json_string(t),
         Cell::Null => "null".into(),
@@ -157,7 +155,15 @@ mod tests {
     #[test]
     fn floats_read_as_python_writes_them() {
         // python3 -c "print([repr(x) for x in [1.0, 0.1, 1e-5, 1.5e-7, 1e16, 0.0015599999999999998, -0.0]])"
-        let want = ["1.0", "0.1", "1e-05", "1.5e-07", "1e+16", "0.0015599999999999998", "-0.0"];
+        let want = [
+            "1.0",
+            "0.1",
+            "1e-05",
+            "1.5e-07",
+            "1e+16",
+            "0.0015599999999999998",
+            "-0.0",
+        ];
         let got: Vec<String> = [1.0, 0.1, 1e-5, 1.5e-7, 1e16, 0.0015599999999999998, -0.0]
             .into_iter()
             .map(repr)
@@ -187,6 +193,9 @@ mod tests {
             json_row_pretty(&row[1..2].to_vec(), 1),
             "{\n    \"targets_met\": 3\n  }"
         );
-        assert_eq!(json_list_pretty(&["1".into(), "2".into()], 1), "[\n    1,\n    2\n  ]");
+        assert_eq!(
+            json_list_pretty(&["1".into(), "2".into()], 1),
+            "[\n    1,\n    2\n  ]"
+        );
     }
 }

@@ -81,4 +81,3 @@ pub fn draw_map(
     h.trajectories = trails;
     heatmap(path, &h)
 }
-

@@ -158,7 +158,11 @@ pub fn team_index(world: &World, team: &str) -> Result<usize> {
 
 /// One step of `env` under `ctls`, the team `still` (if any) held still: every member's action
 /// `(0, -1)`, no turn and no thrust.
-pub fn step_env(env: &mut Env, ctls: &mut [Box<dyn Controller>], still: Option<usize>) -> Result<()> {
+pub fn step_env(
+    env: &mut Env,
+    ctls: &mut [Box<dyn Controller>],
+    still: Option<usize>,
+) -> Result<()> {
     let mut acts = vec![Vec::new(); env.team_names().len()];
     act_all(ctls, env, &mut acts)?;
     if let Some(t) = still {

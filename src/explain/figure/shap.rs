@@ -5,8 +5,8 @@
 use super::scene::{step_env, Scene};
 use crate::error::{Error, Result};
 use crate::explain::shap::{read_csv_rows, Background, Explainer, Method};
-use crate::policy::{Activation, Mlp};
 use crate::plot::{bar_chart, BarChart};
+use crate::policy::{Activation, Mlp};
 use std::path::Path;
 
 /// What is explained: a network, its background, the rows and the names of its inputs and outputs.

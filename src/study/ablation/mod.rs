@@ -30,7 +30,9 @@ pub mod report;
 pub mod selection;
 pub mod train;
 
-pub use config::{AblationConfig, Goal, Reference, Select, Statistic, Study, Variant, DEFAULT_METRICS};
+pub use config::{
+    AblationConfig, Goal, Reference, Select, Statistic, Study, Variant, DEFAULT_METRICS,
+};
 pub use evaluate::{evaluate, evaluate_on, Episodes, Fixed, FixedChannels};
 pub use selection::{select, Candidate, Selection};
 pub use train::{train_all, Run};
