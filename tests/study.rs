@@ -1,6 +1,7 @@
 //! `swarmlens study select` and `swarmlens study tune-meanshift` reproduce the tables of the Python
-//! scripts they replace (`tests/data/study/README.md`) byte for byte, and `select --install` replaces a
-//! model's networks and keeps its other files.
+//! scripts they replace (`tests/data/study/README.md`) byte for byte, `select --install` replaces a
+//! model's networks and keeps its other files, and the studies' first spellings (`tune-baselines`,
+//! `explain ablation`) still run them.
 
 mod common;
 
@@ -159,4 +160,56 @@ fn tune_meanshift_writes_the_scripts_grid_and_best_setting() {
         stdout.contains("\"star_assembly_coverage_lo\": null"),
         "{stdout}"
     );
+}
+
+#[test]
+fn the_old_spellings_run_the_same_studies() {
+    let dir = common::tempdir();
+    let tuned = |head: &[&str], name: &str| -> String {
+        let out = dir.path().join(name);
+        let mut args = head.to_vec();
+        args.extend_from_slice(&[
+            "--model",
+            "models/pursuit_open",
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--gains",
+            "0,4",
+            "--radii",
+            "0.5",
+            "--seeds",
+            "1",
+            "--steps",
+            "5",
+            "--extend",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        ok(&swarmlens(&args));
+        // all but the wall time
+        std::fs::read_to_string(out)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.ends_with(" s."))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(
+        tuned(&["tune-baselines"], "old.toml"),
+        tuned(&["study", "tune-baselines"], "new.toml")
+    );
+    // `explain ablation` is `study ablation`: the same refusal of a study file that is not there
+    let refusal = |head: &[&str]| {
+        let mut args = head.to_vec();
+        let out = dir.path().join("ablation");
+        args.extend_from_slice(&["--config", "nope.toml", "--out", out.to_str().unwrap()]);
+        let o = swarmlens(&args);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(!out.exists());
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let e = refusal(&["study", "ablation"]);
+    assert!(e.contains("nope.toml"), "{e}");
+    assert_eq!(e, refusal(&["explain", "ablation"]));
 }

@@ -182,7 +182,7 @@ mod tests {
             ("x".into(), Cell::Float(0.5)),
         ];
         assert_eq!(
-            csv(&[row.clone()], repr),
+            csv(std::slice::from_ref(&row), repr),
             "model,targets_met,lo,x\r\nsnapshots/ep00010,3,,0.5\r\n"
         );
         assert_eq!(
