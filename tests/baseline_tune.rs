@@ -2,12 +2,13 @@
 
 mod common;
 
-use swarmlens::baseline::tune::{
-    episode_catches, header, parse_list, parse_seeds, tune_all, tune_flee, FleeGrid, TuneSettings,
-};
 use swarmlens::baseline::{Baseline, BaselineConfig, Flee};
 use swarmlens::bench::controllers::bench_controllers;
+use swarmlens::cli::study::{parse_list, parse_seeds};
 use swarmlens::control::{Controller, Random, Zero};
+use swarmlens::study::tune_baselines::{
+    episode_catches, header, tune_all, tune_flee, FleeGrid, TuneSettings,
+};
 use swarmlens::task::Env;
 use swarmlens::Result;
 
