@@ -4,9 +4,10 @@ mod common;
 
 use rand::SeedableRng;
 use swarmlens::policy::{Activation, Mlp, MlpSpec};
-use swarmlens::train::maddpg::{soft_update, LearnConfig, Learner};
+use swarmlens::train::extension::{Bc, Extension};
+use swarmlens::train::maddpg::{soft_update, Learner};
 use swarmlens::train::replay::{Batch, Replay};
-use swarmlens::train::Trainer;
+use swarmlens::train::{LearnConfig, Trainer};
 
 fn cfg() -> LearnConfig {
     LearnConfig {
@@ -17,10 +18,7 @@ fn cfg() -> LearnConfig {
         grad_clip: 10.0,
         weight_decay: 0.0,
         action_reg: 0.0,
-        bc_weight: 0.0,
-        n_step: 1,
-        actor_delay: 0,
-        store_applied: false,
+        extension: vec![],
     }
 }
 
@@ -92,7 +90,8 @@ fn a_behaviour_cloning_weight_keeps_the_actor_near_the_batchs_actions() {
     // anywhere, the weighted one toward the batch's actions
     let run = |bc_weight: f64| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let mut l = small_learner(LearnConfig { bc_weight, ..cfg() }, &mut rng);
+        let extension = vec![Extension::Bc(Bc { weight: bc_weight })];
+        let mut l = small_learner(LearnConfig { extension, ..cfg() }, &mut rng);
         let n = 128;
         let obs = uniform(&mut rng, n * 6);
         let next = uniform(&mut rng, n * 6);
@@ -339,6 +338,45 @@ fn tiny_config(
     path
 }
 
+/// `[learn]` with the extension entries `entries` (inline tables), for `str::replace` of a config's
+/// `[learn]` header.
+fn learn_with(entries: &[String]) -> String {
+    format!("[learn]\nextension = [\n    {},\n]", entries.join(",\n    "))
+}
+
+/// [`tiny_config`] with the extension entries `entries` (inline tables).
+fn tiny_extended(
+    dir: &std::path::Path,
+    name: &str,
+    extra: &str,
+    entries: &[String],
+    episodes: u64,
+) -> std::path::PathBuf {
+    let path = tiny_config(dir, name, extra, episodes);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replace("[learn]", &learn_with(entries))).unwrap();
+    path
+}
+
+/// The `init` entry of team `team` from the model directory `model`.
+fn init_entry(team: &str, model: &std::path::Path) -> String {
+    format!(
+        "{{ kind = \"init\", team = {team:?}, model = {:?} }}",
+        model.display().to_string()
+    )
+}
+
+/// The `imitate` entry of the prey with the controller `controller` and the further keys `extra`
+/// (`, key = value` each).
+fn imitate_entry(controller: &str, extra: &str) -> String {
+    format!("{{ kind = \"imitate\", team = \"prey\", controller = {controller:?}{extra} }}")
+}
+
+/// The model card of the model directory `dir`.
+fn card(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("model.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn snapshots_are_model_directories_and_a_frozen_team_acts_with_its_model() {
     let dir = common::tempdir();
@@ -456,10 +494,11 @@ fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_d
     swarmlens::train::run(&cfg, &out, false).unwrap();
     let src = out.join("model");
     let model = swarmlens::policy::model::Model::load(&src).unwrap();
-    let init = tiny_config(
+    let init = tiny_extended(
         dir.path(),
         "init.toml",
-        &format!("init = {{ prey = {:?} }}", src.display().to_string()),
+        "",
+        &[init_entry("prey", &src)],
         2,
     );
     let tr = Trainer::new(&init).unwrap();
@@ -497,24 +536,21 @@ fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_d
         .replace("hidden = [32, 32]", "hidden = [16, 16]");
     std::fs::write(&narrow, text).unwrap();
     swarmlens::train::run(&narrow, &dir.path().join("narrow"), false).unwrap();
-    for (name, extra, needle) in [
+    for (name, entry, needle) in [
         (
             "wide.toml",
-            format!(
-                "init = {{ prey = {:?} }}",
-                dir.path().join("narrow/model").display().to_string()
-            ),
-            "wide",
+            init_entry("prey", &dir.path().join("narrow/model")),
+            "learn.extension[0] (init): model: team \"prey\": the actor",
         ),
         (
             "nobody.toml",
-            format!("init = {{ robot = {:?} }}", src.display().to_string()),
-            "unknown team",
+            init_entry("robot", &src),
+            "learn.extension[0] (init): team: unknown team",
         ),
     ] {
-        let c = tiny_config(dir.path(), name, &extra, 1);
+        let c = tiny_extended(dir.path(), name, "", &[entry], 1);
         let err = Trainer::new(&c).err().expect("must fail").to_string();
-        assert!(err.contains("init") && err.contains(needle), "{err}");
+        assert!(err.contains(needle), "{err}");
     }
 }
 
@@ -560,10 +596,11 @@ fn distance_to_reynolds(actor: &Mlp) -> f64 {
 #[test]
 fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() {
     let dir = common::tempdir();
-    let cfg = tiny_config(
+    let cfg = tiny_extended(
         dir.path(),
         "imitate.toml",
-        "imitate = { team = \"prey\", controller = \"reynolds\" }",
+        "",
+        &[imitate_entry("reynolds", "")],
         6,
     );
     let fresh = Trainer::new(&cfg).unwrap();
@@ -574,13 +611,14 @@ fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() 
     let model = swarmlens::policy::model::Model::load(out.join("model")).unwrap();
     let after = distance_to_reynolds(&model.team("prey").unwrap().actor);
     assert!(after < 0.5 * before, "before {before}, after {after}");
-    // the card keeps the imitation settings
-    let card: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap())
-            .unwrap();
+    // the card keeps the imitation settings, in the list of extensions and in the config
+    let card = card(&out.join("model"));
+    assert_eq!(card["format"], "swarmlens-model-2");
+    assert_eq!(card["training_extensions"][0]["kind"], "imitate");
+    assert_eq!(card["training_extensions"][0]["controller"], "reynolds");
     assert_eq!(
-        card["train_config"]["imitate"]["controller"].as_str(),
-        Some("reynolds")
+        card["train_config"]["learn"]["extension"],
+        card["training_extensions"]
     );
     // the world as a path from the repository root (where cargo runs the tests), valid in any clone
     assert_eq!(card["world"], "tests/data/train/tiny_walled.toml");
@@ -595,24 +633,28 @@ fn an_imitating_team_learns_the_rules_actions_and_the_run_repeats_bit_for_bit() 
         );
     }
     // an unknown team or controller, or a team that does not learn, is refused with the field named
-    for (name, extra, needle) in [
+    let wolves = "{ kind = \"imitate\", team = \"wolves\", controller = \"reynolds\" }";
+    for (name, extra, entry, needle) in [
         (
             "t.toml",
-            "imitate = { team = \"wolves\", controller = \"reynolds\" }",
-            "imitate.team",
+            "",
+            wolves.to_string(),
+            "learn.extension[0] (imitate): team: unknown team \"wolves\"",
         ),
         (
             "c.toml",
-            "imitate = { team = \"prey\", controller = \"boids\" }",
-            "imitate.controller",
+            "",
+            imitate_entry("boids", ""),
+            "learn.extension[0] (imitate): controller",
         ),
         (
             "l.toml",
-            "teams = [\"predator\"]\nimitate = { team = \"prey\", controller = \"reynolds\" }",
-            "does not learn",
+            "teams = [\"predator\"]",
+            imitate_entry("reynolds", ""),
+            "learn.extension[0] (imitate): team: team \"prey\" does not learn",
         ),
     ] {
-        let c = tiny_config(dir.path(), name, extra, 1);
+        let c = tiny_extended(dir.path(), name, extra, &[entry], 1);
         let err = Trainer::new(&c).err().expect("must fail").to_string();
         assert!(err.contains(needle), "{err}");
     }
@@ -625,10 +667,11 @@ fn a_dagger_student_acts_itself_yet_learns_the_rules_actions_and_leaves_its_crit
     // actions are not the ones taken, does not learn.
     let dir = common::tempdir();
     let run = |name: &str, student: &str| {
-        let cfg = tiny_config(
+        let cfg = tiny_extended(
             dir.path(),
             &format!("{name}.toml"),
-            &format!("imitate = {{ team = \"prey\", controller = \"reynolds\"{student} }}"),
+            "",
+            &[imitate_entry("reynolds", student)],
             6,
         );
         let fresh = Trainer::new(&cfg).unwrap();
@@ -651,10 +694,10 @@ fn a_dagger_student_acts_itself_yet_learns_the_rules_actions_and_leaves_its_crit
     // measured on the rule's own rollout, which the student never drove: 0.68 -> 0.40 here
     assert!(after < 0.7 * before, "before {before}, after {after}");
     assert_eq!(critic0, critic1, "the critic learned from labels");
-    let card: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dagger.join("model/model.json")).unwrap())
-            .unwrap();
-    assert_eq!(card["train_config"]["imitate"]["student"], 1.0);
+    assert_eq!(
+        card(&dagger.join("model"))["training_extensions"][0]["student"],
+        1.0
+    );
     // the student's actions change what the rule labels: another actor than plain cloning's
     let (_, _, _, _, plain) = run("plain", "");
     let actor =
@@ -672,43 +715,39 @@ fn a_dagger_student_acts_itself_yet_learns_the_rules_actions_and_leaves_its_crit
             "behaviour cloning",
         ),
     ] {
-        let c = tiny_config(
+        let c = tiny_extended(
             dir.path(),
             name,
-            &format!("imitate = {{ team = \"prey\", controller = \"reynolds\"{extra} }}"),
+            "",
+            &[imitate_entry("reynolds", extra)],
             1,
         );
         let err = Trainer::new(&c).err().expect("must fail").to_string();
-        assert!(err.contains("student") && err.contains(needle), "{err}");
+        assert!(
+            err.contains("learn.extension[0] (imitate): student") && err.contains(needle),
+            "{err}"
+        );
     }
 }
 
 #[test]
 fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning() {
-    // `actor = "q"`: the rule still acts, but its actor follows the critic (TD3+BC with bc_weight): with no
-    // behaviour-cloning term it does not come near the rule's actions as the clone does; with a large one
-    // it does
+    // `actor = "q"`: the rule still acts, but its actor follows the critic (TD3+BC with a `bc` entry): with
+    // no behaviour-cloning term it does not come near the rule's actions as the clone does; with a large
+    // one it does
     let dir = common::tempdir();
     let run = |name: &str, actor: &str, bc: f64| {
-        let cfg = tiny_config(
-            dir.path(),
-            &format!("{name}.toml"),
-            &format!(
-                "imitate = {{ team = \"prey\", controller = \"reynolds\", actor = \"{actor}\" }}"
-            ),
-            6,
-        );
-        let text = std::fs::read_to_string(&cfg)
-            .unwrap()
-            .replace("[learn]", &format!("[learn]\nbc_weight = {bc}"));
-        std::fs::write(&cfg, text).unwrap();
+        let mut entries = vec![imitate_entry("reynolds", &format!(", actor = {actor:?}"))];
+        if bc > 0.0 {
+            entries.push(format!("{{ kind = \"bc\", weight = {bc:?} }}"));
+        }
+        let cfg = tiny_extended(dir.path(), &format!("{name}.toml"), "", &entries, 6);
         let out = dir.path().join(name);
         swarmlens::train::run(&cfg, &out, false).unwrap();
         let model = swarmlens::policy::model::Model::load(out.join("model")).unwrap();
-        let card: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap())
-                .unwrap();
-        assert_eq!(card["train_config"]["imitate"]["actor"], actor);
+        let card = card(&out.join("model"));
+        assert_eq!(card["training_extensions"][0]["actor"], actor);
+        assert_eq!(card["training_extensions"].as_array().unwrap().len(), entries.len());
         distance_to_reynolds(&model.team("prey").unwrap().actor)
     };
     let clone = run("clone", "clone", 0.0);
@@ -717,10 +756,11 @@ fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning
     assert!(q > 4.0 * clone, "clone {clone}, q {q}");
     assert!(anchored < 0.5 * q, "anchored {anchored}, q {q}");
     // an unknown objective is refused, naming the file, the value and the choices
-    let c = tiny_config(
+    let c = tiny_extended(
         dir.path(),
         "bad.toml",
-        "imitate = { team = \"prey\", controller = \"reynolds\", actor = \"greedy\" }",
+        "",
+        &[imitate_entry("reynolds", ", actor = \"greedy\"")],
         1,
     );
     let err = Trainer::new(&c).err().expect("must fail").to_string();
@@ -735,10 +775,11 @@ fn an_imitation_run_with_a_noisy_controller_resumes_bit_for_bit() {
     // Vicsek's noise comes from the controller's own stream: made afresh every episode from the
     // episode's seeds, a resumed run draws what an uninterrupted one does
     let dir = common::tempdir();
-    let cfg = tiny_config(
+    let cfg = tiny_extended(
         dir.path(),
         "vicsek.toml",
-        "imitate = { team = \"prey\", controller = \"vicsek\" }",
+        "",
+        &[imitate_entry("vicsek", "")],
         6,
     );
     let (full, resumed, _) = full_and_resumed(&cfg, 3, 3, &dir.path().join("checkpoint"));
@@ -892,7 +933,8 @@ fn an_n_step_run_resumes_bit_for_bit_and_refuses_a_one_step_checkpoint() {
     let base = tiny_config(dir.path(), "base.toml", "", 8);
     let text = std::fs::read_to_string(&base).unwrap();
     let nstep = dir.path().join("nstep.toml");
-    std::fs::write(&nstep, text.replace("[learn]", "[learn]\nn_step = 3")).unwrap();
+    let entry = "{ kind = \"n_step\", steps = 3 }".to_string();
+    std::fs::write(&nstep, text.replace("[learn]", &learn_with(&[entry]))).unwrap();
     let ck = dir.path().join("checkpoint");
     let (full, resumed, updates_at_checkpoint) = full_and_resumed(&nstep, 4, 4, &ck);
     assert!(updates_at_checkpoint >= 100);
@@ -920,11 +962,8 @@ fn an_actor_delay_keeps_the_actor_while_the_critic_learns_then_lets_it_learn() {
     let text = std::fs::read_to_string(&base).unwrap();
     let run = |delay: u64| {
         let path = dir.path().join(format!("delay{delay}.toml"));
-        std::fs::write(
-            &path,
-            text.replace("[learn]", &format!("[learn]\nactor_delay = {delay}")),
-        )
-        .unwrap();
+        let entry = format!("{{ kind = \"actor_delay\", updates = {delay} }}");
+        std::fs::write(&path, text.replace("[learn]", &learn_with(&[entry]))).unwrap();
         // every learner's actor and critic, as bits
         let nets = |tr: &Trainer| -> Vec<(Vec<u32>, Vec<u32>)> {
             tr.learners
@@ -1019,7 +1058,11 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
         .replace("episodes = 8", "episodes = 1")
         .replace(
             "[learn]",
-            "[learn]\nn_step = 2\nactor_delay = 7\nstore_applied = true",
+            &learn_with(&[
+                "{ kind = \"n_step\", steps = 2 }".into(),
+                "{ kind = \"actor_delay\", updates = 7 }".into(),
+                "{ kind = \"store_applied\" }".into(),
+            ]),
         );
     let path = dir.path().join("train.toml");
     std::fs::write(&path, config).unwrap();
@@ -1034,13 +1077,22 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
     assert_eq!(card["reward_team"]["team_reward"], 0.5);
     assert_eq!(card["reward_difference"]["difference_reward"], 0.25);
     assert_eq!(card["reward_difference"]["crowding_difference"], 0.75);
-    assert_eq!(card["train_config"]["learn"]["n_step"], 2);
-    assert_eq!(card["train_config"]["learn"]["actor_delay"], 7);
+    assert_eq!(
+        card["training_extensions"],
+        serde_json::json!([
+            {"kind": "n_step", "steps": 2},
+            {"kind": "actor_delay", "updates": 7},
+            {"kind": "store_applied"},
+        ])
+    );
     assert_eq!(card["dynamics"]["reflex_gain"], 0.5);
     assert_eq!(card["dynamics"]["reflex_range"], 1.1);
     assert_eq!(card["dynamics"]["shield_range"], 1.25);
     assert_eq!(card["reward_cost"]["shield_cost"], 0.5);
-    assert_eq!(card["train_config"]["learn"]["store_applied"], true);
+    assert_eq!(
+        card["train_config"]["learn"]["extension"],
+        card["training_extensions"]
+    );
 }
 
 #[test]
@@ -1060,7 +1112,14 @@ fn storing_the_applied_actions_changes_the_learning_only_where_a_shield_changed_
         let base = std::fs::read_to_string(root.join("tests/data/train/tiny.toml")).unwrap();
         let config = base
             .replace("world = \"tiny_walled.toml\"", &format!("world = {name:?}"))
-            .replace("[learn]", &format!("[learn]\nstore_applied = {store}"));
+            .replace(
+                "[learn]",
+                if store {
+                    "[learn]\nextension = [{ kind = \"store_applied\" }]"
+                } else {
+                    "[learn]"
+                },
+            );
         let path = dir.path().join(format!("train_{shield}_{store}.toml"));
         std::fs::write(&path, config).unwrap();
         let mut tr = Trainer::new(&path).unwrap();

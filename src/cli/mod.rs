@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod eval;
 pub mod explain;
+pub mod migrate;
 pub mod sim;
 
 use crate::error::{Error, Result};
@@ -121,6 +122,8 @@ pub enum Command {
     },
     /// Measure throughput on world files (one JSON line per measurement).
     Bench(bench::BenchArgs),
+    /// Rewrite files of an older spelling (training configs) into the current one, in place.
+    Migrate(migrate::MigrateArgs),
 }
 
 /// The command line's parser: [`Cli`] with negative numbers taken as values by every option that takes
@@ -201,6 +204,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Sim(a) => sim::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Migrate(a) => migrate::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Explain(a) => explain::run(&a),
         Command::Curve { log, out } => crate::train::plot_log(&log, &out),

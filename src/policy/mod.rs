@@ -100,10 +100,6 @@ pub struct Mlp {
     pub layers: Vec<(Var, Var)>,
 }
 
-fn ce(e: candle_core::Error) -> Error {
-    Error::Invalid(format!("tensor error: {e}"))
-}
-
 impl Mlp {
     /// A freshly initialised MLP (PyTorch's default initialisation from `rng`).
     pub fn new(spec: MlpSpec, rng: &mut impl Rng) -> Result<Self> {
@@ -117,11 +113,11 @@ impl Mlp {
             let bv: Vec<f32> = (0..o)
                 .map(|_| rng.random_range(-bound..bound) as f32)
                 .collect();
-            let wt = Tensor::from_vec(wv, (o, i), &Device::Cpu).map_err(ce)?;
-            let bt = Tensor::from_vec(bv, o, &Device::Cpu).map_err(ce)?;
+            let wt = Tensor::from_vec(wv, (o, i), &Device::Cpu)?;
+            let bt = Tensor::from_vec(bv, o, &Device::Cpu)?;
             layers.push((
-                Var::from_tensor(&wt).map_err(ce)?,
-                Var::from_tensor(&bt).map_err(ce)?,
+                Var::from_tensor(&wt)?,
+                Var::from_tensor(&bt)?,
             ));
         }
         Ok(Mlp { spec, layers })
@@ -129,7 +125,7 @@ impl Mlp {
 
     /// Forward pass on a batch `[n, input]`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.forward_t(x).map_err(ce)
+        Ok(self.forward_t(x)?)
     }
 
     /// Forward pass, candle's error type (for use inside training code).
@@ -194,7 +190,7 @@ impl Mlp {
             .iter()
             .map(|(w, b)| Ok((plain_f32(w.as_tensor())?, plain_f32(b.as_tensor())?)))
             .collect::<candle_core::Result<Vec<_>>>()
-            .map_err(ce)?;
+            ?;
         let guards: Vec<_> = tensors
             .iter()
             .map(|(w, b)| (w.storage_and_layout(), b.storage_and_layout()))
@@ -252,7 +248,7 @@ impl Mlp {
     /// Copy every parameter of `other` (same shape) into this one.
     pub fn copy_from(&self, other: &Mlp) -> Result<()> {
         for (a, b) in self.vars().into_iter().zip(other.vars()) {
-            a.set(b.as_tensor()).map_err(ce)?;
+            a.set(b.as_tensor())?;
         }
         Ok(())
     }
@@ -264,8 +260,8 @@ impl Mlp {
             .iter()
             .map(|(w, b)| {
                 Ok((
-                    Var::from_tensor(&w.as_tensor().copy().map_err(ce)?).map_err(ce)?,
-                    Var::from_tensor(&b.as_tensor().copy().map_err(ce)?).map_err(ce)?,
+                    Var::from_tensor(&w.as_tensor().copy()?)?,
+                    Var::from_tensor(&b.as_tensor().copy()?)?,
                 ))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -316,8 +312,8 @@ impl Mlp {
                         format!("shape {:?}, expected {shape:?}", t.dims()),
                     ));
                 }
-                let t = t.to_dtype(DType::F32).map_err(ce)?;
-                let v: Vec<f32> = t.flatten_all().map_err(ce)?.to_vec1().map_err(ce)?;
+                let t = t.to_dtype(DType::F32)?;
+                let v: Vec<f32> = t.flatten_all()?.to_vec1()?;
                 if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
                     return Err(Error::input(
                         file,
@@ -326,7 +322,7 @@ impl Mlp {
                         format!("value {bad} is not finite"),
                     ));
                 }
-                Var::from_tensor(&t).map_err(ce)
+                Ok(Var::from_tensor(&t)?)
             };
             layers.push((
                 get(format!("{}.weight", 2 * k), &[o, i])?,

@@ -1,6 +1,12 @@
 //! Model directories: `actor*.safetensors`, `critic*.safetensors` and `model.json` (task, layouts, network
 //! shapes, training config, seed, code commit, final metrics, feature masks), and the policy controller
 //! that acts with them.
+//!
+//! A card's `format` is [`FORMAT`] for the cards this build writes; cards of every format in
+//! [`FORMATS`] load. Format 1 spelled the training config's experimental options as flat keys
+//! (`train_config.learn.n_step`, `train_config.imitate`, `train_config.init`, ...); format 2 lists them
+//! (`train_config.learn.extension`, also `training_extensions`). The parts read here, the task, the teams'
+//! networks, layouts and masks and the reward shaping, are the same in both.
 
 use super::{Mlp, MlpSpec};
 use crate::control::Controller;
@@ -54,8 +60,17 @@ struct TeamJson {
     mask: Vec<String>,
 }
 
+/// The `format` of the model cards this build writes.
+pub const FORMAT: &str = "swarmlens-model-2";
+
+/// The card formats this build reads.
+pub const FORMATS: [&str; 2] = ["swarmlens-model-1", FORMAT];
+
 #[derive(Deserialize)]
 struct ModelJson {
+    /// Absent in hand-written cards, read as the current format.
+    #[serde(default)]
+    format: Option<String>,
     #[serde(default)]
     reward_shaping: Option<Shaping>,
     task: String,
@@ -97,6 +112,16 @@ impl Model {
                         inner.to_string(),
                     )
                 })?;
+        if let Some(f) = mj.format.as_deref().filter(|f| !FORMATS.contains(f)) {
+            return Err(Error::model(
+                &path,
+                "format",
+                format!(
+                    "{f:?} is not a card format this build reads ({})",
+                    FORMATS.join(", ")
+                ),
+            ));
+        }
         let mut teams = Vec::new();
         let shaping = mj.reward_shaping;
         for (name, t) in mj.teams {

@@ -2,12 +2,8 @@
 //! private). The update is PyTorch's `torch.optim.Adam` (L2 weight decay added to the gradient, bias
 //! corrections as in PyTorch), and global-norm gradient clipping is PyTorch's `clip_grad_norm_`.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use candle_core::{Tensor, Var};
-
-fn ce(e: candle_core::Error) -> Error {
-    Error::Invalid(format!("tensor error: {e}"))
-}
 
 /// Adam's hyper-parameters and state for one set of parameters.
 #[derive(Debug, Clone)]
@@ -33,7 +29,7 @@ pub struct Adam {
 impl Adam {
     /// Adam for `vars` with PyTorch's defaults (betas 0.9, 0.999; eps 1e-8).
     pub fn new(vars: &[&Var], lr: f64, weight_decay: f64) -> Result<Self> {
-        let zeros = |v: &&Var| v.as_tensor().zeros_like().map_err(ce);
+        let zeros = |v: &&Var| -> Result<Tensor> { Ok(v.as_tensor().zeros_like()?) };
         Ok(Adam {
             lr,
             beta1: 0.9,
@@ -48,10 +44,6 @@ impl Adam {
 
     /// One update of `vars` with `grads` (same order).
     pub fn step(&mut self, vars: &[&Var], grads: &[Tensor]) -> Result<()> {
-        self.step_t(vars, grads).map_err(ce)
-    }
-
-    fn step_t(&mut self, vars: &[&Var], grads: &[Tensor]) -> candle_core::Result<()> {
         self.t += 1;
         let bc1 = 1.0 - self.beta1.powi(self.t as i32);
         let bc2 = 1.0 - self.beta2.powi(self.t as i32);
@@ -79,19 +71,13 @@ impl Adam {
 pub fn clip_grad_norm(grads: &mut [Tensor], max_norm: f64) -> Result<f64> {
     let mut total = 0.0f64;
     for g in grads.iter() {
-        total += g
-            .sqr()
-            .map_err(ce)?
-            .sum_all()
-            .map_err(ce)?
-            .to_scalar::<f32>()
-            .map_err(ce)? as f64;
+        total += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
     }
     let norm = total.sqrt();
     let coef = max_norm / (norm + 1e-6);
     if coef < 1.0 {
         for g in grads.iter_mut() {
-            *g = (&*g * coef).map_err(ce)?;
+            *g = (&*g * coef)?;
         }
     }
     Ok(norm)

@@ -4,66 +4,11 @@
 //! pass.
 
 use super::adam::{clip_grad_norm, Adam};
+use super::config::LearnConfig;
 use super::replay::Batch;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::policy::{Mlp, MlpSpec};
 use candle_core::{Device, Tensor, Var};
-use serde::{Deserialize, Serialize};
-
-fn ce(e: candle_core::Error) -> Error {
-    Error::Invalid(format!("tensor error: {e}"))
-}
-
-/// Learning hyper-parameters of one team.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LearnConfig {
-    /// Actor learning rate.
-    pub lr_actor: f64,
-    /// Critic learning rate.
-    pub lr_critic: f64,
-    /// Discount.
-    pub gamma: f64,
-    /// Soft-update rate of the target networks.
-    pub tau: f64,
-    /// Global gradient-norm bound.
-    pub grad_clip: f64,
-    /// Adam weight decay (L2).
-    #[serde(default)]
-    pub weight_decay: f64,
-    /// Penalty on the squared actor output in the actor loss (the reference MADDPG's 1e-3).
-    #[serde(default)]
-    pub action_reg: f64,
-    /// Weight `w` of a behaviour-cloning term in the actor loss, `-mean Q(o, pi(o)) + w mean (pi(o) -
-    /// a)^2` with `a` the batch's actions (as TD3+BC, Fujimoto and Gu 2021): it keeps the actor near what the
-    /// team did lately, so that fine-tuning a cloned policy (`imitate`, then `init`) does not leave it at
-    /// once for where a young critic points. 0 (the default): none.
-    #[serde(default)]
-    pub bc_weight: f64,
-    /// Steps `n` of the critic's target: `y = r_t + gamma r_{t+1} + … + gamma^(m-1) r_{t+m-1} + gamma^m
-    /// Q'(o_{t+m}, pi'(o_{t+m}))` with `m = n`, or fewer where the episode ends sooner (Sutton and Barto
-    /// ch. 7; D4PG, Barth-Maron et al. 2018, uses 5). The rewards are those of the actions taken, so
-    /// beyond the first step the target follows the behaviour policy, not the current one. 1 (the default,
-    /// the reference's): one-step TD.
-    #[serde(default = "default_n_step")]
-    pub n_step: usize,
-    /// Updates of the run during which only the critic learns, the actor kept as it starts: a critic
-    /// warm-up for a fine-tuning (`init`), so that a fresh critic target and a critic trained under another
-    /// reward or policy do not steer the actor before they have seen the run's own transitions. 0 (the
-    /// default): the actor learns from the first update.
-    #[serde(default)]
-    pub actor_delay: u64,
-    /// Store the actions the robots executed, after an assembly task's reflex or shield changed them,
-    /// instead of the actions the team chose: the critic then learns the value of what was done, and a
-    /// `bc_weight` pulls the actor toward the corrected actions (a shield whose corrections are used in
-    /// the update, as Alshiekh et al. 2018's post-posed shield). false (the default): the chosen actions.
-    #[serde(default)]
-    pub store_applied: bool,
-}
-
-fn default_n_step() -> usize {
-    1
-}
 
 /// One team's networks and optimisers.
 pub struct Learner {
@@ -132,7 +77,7 @@ impl Learner {
 
     /// One critic and one actor update on `b`, then the soft target updates.
     pub fn update(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b, Step::Maximise).map_err(ce)?
+        self.update_t(b, Step::Maximise)
     }
 
     /// The same update with the actor fitted to the batch's actions instead of maximising Q: behaviour
@@ -140,23 +85,23 @@ impl Learner {
     /// `mean (pi(o) - a)^2`. The critic learns by TD as in [`Learner::update`], so that it evaluates the
     /// cloned policy (its targets take the target actor's actions).
     pub fn update_imitation(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b, Step::Imitate).map_err(ce)?
+        self.update_t(b, Step::Imitate)
     }
 
     /// The actor's step of [`Learner::update_imitation`] alone, the critic left as it is (DAgger, whose
     /// stored actions are labels rather than the actions taken); both target networks still follow their
     /// networks. The critic loss is NaN.
     pub fn update_imitation_actor(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b, Step::ImitateActor).map_err(ce)?
+        self.update_t(b, Step::ImitateActor)
     }
 
     /// The critic's TD step of [`Learner::update`] alone, the actor left as it is (a critic warm-up,
     /// `actor_delay`); both target networks still follow their networks. The actor loss is NaN.
     pub fn update_critic(&mut self, b: &Batch) -> Result<UpdateStats> {
-        self.update_t(b, Step::CriticOnly).map_err(ce)?
+        self.update_t(b, Step::CriticOnly)
     }
 
-    fn update_t(&mut self, b: &Batch, step: Step) -> candle_core::Result<Result<UpdateStats>> {
+    fn update_t(&mut self, b: &Batch, step: Step) -> Result<UpdateStats> {
         let imitate = matches!(step, Step::Imitate | Step::ImitateActor);
         let n = b.rew.len();
         let d = self.actor.spec.input;
@@ -178,17 +123,15 @@ impl Learner {
             let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
             let critic_loss = (q - y)?.sqr()?.mean_all()?;
             let clip = self.cfg.grad_clip;
-            if let Err(e) = descend(&critic_loss, &self.critic, &mut self.opt_critic, clip)? {
-                return Ok(Err(e));
-            }
+            descend(&critic_loss, &self.critic, &mut self.opt_critic, clip)?;
             critic_loss.to_scalar::<f32>()? as f64
         };
         if step == Step::CriticOnly {
             self.follow_targets()?;
-            return Ok(Ok(UpdateStats {
+            return Ok(UpdateStats {
                 critic_loss,
                 actor_loss: f64::NAN,
-            }));
+            });
         }
         // actor: maximise Q(o, pi(o)), or fit the batch's actions
         let pi = self.actor.forward_t(&o)?;
@@ -201,22 +144,21 @@ impl Learner {
         if self.cfg.action_reg > 0.0 && !imitate {
             actor_loss = (actor_loss + (pi.sqr()?.mean_all()? * self.cfg.action_reg)?)?;
         }
-        if self.cfg.bc_weight > 0.0 && !imitate {
-            actor_loss = (actor_loss + ((&pi - &a)?.sqr()?.mean_all()? * self.cfg.bc_weight)?)?;
+        let bc_weight = self.cfg.bc_weight();
+        if bc_weight > 0.0 && !imitate {
+            actor_loss = (actor_loss + ((&pi - &a)?.sqr()?.mean_all()? * bc_weight)?)?;
         }
-        if let Err(e) = descend(
+        descend(
             &actor_loss,
             &self.actor,
             &mut self.opt_actor,
             self.cfg.grad_clip,
-        )? {
-            return Ok(Err(e));
-        }
+        )?;
         self.follow_targets()?;
-        Ok(Ok(UpdateStats {
+        Ok(UpdateStats {
             critic_loss,
             actor_loss: actor_loss.to_scalar::<f32>()? as f64,
-        }))
+        })
     }
 
     /// The bootstrapped term's discount: `gamma` for a one-step batch (no `disc`), else each row's own
@@ -232,23 +174,20 @@ impl Learner {
 
     /// The critic's mean squared TD error on `b` (no update), for diagnostics and tests.
     pub fn td_error(&self, b: &Batch) -> Result<f64> {
-        (|| -> candle_core::Result<f64> {
-            let n = b.rew.len();
-            let d = self.actor.spec.input;
-            let dev = Device::Cpu;
-            let o = Tensor::from_slice(&b.obs, (n, d), &dev)?;
-            let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
-            let a = Tensor::from_slice(&b.act, (n, self.actor.spec.output), &dev)?;
-            let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
-            let a2 = self.actor_target.forward_t(&o2)?;
-            let q2 = self
-                .critic_target
-                .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
-            let y = (r + self.discounted(q2, b)?)?;
-            let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
-            Ok((q - y)?.sqr()?.mean_all()?.to_scalar::<f32>()? as f64)
-        })()
-        .map_err(ce)
+        let n = b.rew.len();
+        let d = self.actor.spec.input;
+        let dev = Device::Cpu;
+        let o = Tensor::from_slice(&b.obs, (n, d), &dev)?;
+        let o2 = Tensor::from_slice(&b.next, (n, d), &dev)?;
+        let a = Tensor::from_slice(&b.act, (n, self.actor.spec.output), &dev)?;
+        let r = Tensor::from_slice(&b.rew, (n, 1), &dev)?;
+        let a2 = self.actor_target.forward_t(&o2)?;
+        let q2 = self
+            .critic_target
+            .forward_t(&Tensor::cat(&[&o2, &a2], 1)?)?;
+        let y = (r + self.discounted(q2, b)?)?;
+        let q = self.critic.forward_t(&Tensor::cat(&[&o, &a], 1)?)?;
+        Ok((q - y)?.sqr()?.mean_all()?.to_scalar::<f32>()? as f64)
     }
 }
 
@@ -261,15 +200,12 @@ impl Learner {
 }
 
 /// One optimiser step of `net` down `loss`: its gradients, clipped to `clip` in global norm, then Adam.
-/// The outer error is candle's; the inner one a non-finite gradient or moment.
-fn descend(loss: &Tensor, net: &Mlp, opt: &mut Adam, clip: f64) -> candle_core::Result<Result<()>> {
+fn descend(loss: &Tensor, net: &Mlp, opt: &mut Adam, clip: f64) -> Result<()> {
     let vars = net.vars();
     let grads = loss.backward()?;
     let mut g = grads_of(&grads, &vars)?;
-    if let Err(e) = clip_grad_norm(&mut g, clip) {
-        return Ok(Err(e));
-    }
-    Ok(opt.step(&vars, &g))
+    clip_grad_norm(&mut g, clip)?;
+    opt.step(&vars, &g)
 }
 
 fn grads_of(
