@@ -343,3 +343,32 @@ fn a_format_1_model_card_loads_and_an_unknown_format_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn a_config_as_the_old_code_wrote_it_migrates_to_what_is_written_now() {
+    // `explain ablation` writes each run's config with `toml::to_string` and refuses to reuse a run whose
+    // config differs. Before the extensions were a list that text also held the defaults `bc_weight`,
+    // `n_step`, `actor_delay`, `store_applied` and an empty `[init]` table; migrated, it is the text
+    // written now, so that a study started before resumes its runs.
+    let base = common::root().join("models/pursuit_open/ablation/prey_full.toml");
+    let cfg = TrainConfig::load(&base).unwrap();
+    let now = toml::to_string(&cfg).unwrap();
+    let mut old = String::new();
+    for line in now.lines() {
+        old.push_str(line);
+        old.push('\n');
+        if line.starts_with("action_reg = ") {
+            old.push_str("bc_weight = 0.0\nn_step = 1\nactor_delay = 0\nstore_applied = false\n");
+        }
+    }
+    old.push_str("\n[init]\n");
+    let path = Path::new("runs/full/seed1/train.toml");
+    assert_eq!(migrate_train_config(path, &old).unwrap(), Some(now.clone()));
+    // and the text written now, with or without extensions, reads back as the same config
+    assert_eq!(toml::from_str::<TrainConfig>(&now).unwrap(), cfg);
+    let migrated = common::root().join("tests/data/migrate/migrated.toml");
+    let extended = TrainConfig::load(&migrated).unwrap();
+    let written = toml::to_string(&extended).unwrap();
+    assert!(written.contains("[[learn.extension]]"), "{written}");
+    assert_eq!(toml::from_str::<TrainConfig>(&written).unwrap(), extended);
+}

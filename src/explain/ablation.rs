@@ -458,6 +458,8 @@ pub fn train_all(study: &Study, out: &Path, exe: &Path) -> Result<Vec<Run>> {
             let path = dir.join("train.toml");
             let has_model = dir.join("model").join("model.json").exists();
             if let Ok(old) = std::fs::read_to_string(&path) {
+                // a run's config written before the training extensions were a list, in today's spelling
+                let old = crate::train::migrate_train_config(&path, &old)?.unwrap_or(old);
                 if body(&old) != body(&text) && (has_model || dir.join("checkpoint").exists()) {
                     return Err(Error::input(
                         &path,
