@@ -25,8 +25,8 @@ fn training_configs(dir: &Path, found: &mut Vec<PathBuf>) {
             training_configs(&p, found);
         } else if p.extension().is_some_and(|x| x == "toml") {
             let text = std::fs::read_to_string(&p).unwrap();
-            let table: toml::Table = toml::from_str(&text)
-                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let table: toml::Table =
+                toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             if table.contains_key("episodes") && table.contains_key("learn") {
                 found.push(p);
             }

@@ -341,7 +341,10 @@ fn tiny_config(
 /// `[learn]` with the extension entries `entries` (inline tables), for `str::replace` of a config's
 /// `[learn]` header.
 fn learn_with(entries: &[String]) -> String {
-    format!("[learn]\nextension = [\n    {},\n]", entries.join(",\n    "))
+    format!(
+        "[learn]\nextension = [\n    {},\n]",
+        entries.join(",\n    ")
+    )
 }
 
 /// [`tiny_config`] with the extension entries `entries` (inline tables).
@@ -494,13 +497,7 @@ fn a_run_initialised_from_a_model_starts_from_its_weights_and_refuses_one_that_d
     swarmlens::train::run(&cfg, &out, false).unwrap();
     let src = out.join("model");
     let model = swarmlens::policy::model::Model::load(&src).unwrap();
-    let init = tiny_extended(
-        dir.path(),
-        "init.toml",
-        "",
-        &[init_entry("prey", &src)],
-        2,
-    );
+    let init = tiny_extended(dir.path(), "init.toml", "", &[init_entry("prey", &src)], 2);
     let tr = Trainer::new(&init).unwrap();
     let fresh = Trainer::new(&cfg).unwrap();
     let prey = tr.world.team_index("prey").unwrap();
@@ -715,13 +712,7 @@ fn a_dagger_student_acts_itself_yet_learns_the_rules_actions_and_leaves_its_crit
             "behaviour cloning",
         ),
     ] {
-        let c = tiny_extended(
-            dir.path(),
-            name,
-            "",
-            &[imitate_entry("reynolds", extra)],
-            1,
-        );
+        let c = tiny_extended(dir.path(), name, "", &[imitate_entry("reynolds", extra)], 1);
         let err = Trainer::new(&c).err().expect("must fail").to_string();
         assert!(
             err.contains("learn.extension[0] (imitate): student") && err.contains(needle),
@@ -747,7 +738,10 @@ fn an_imitating_actor_can_maximise_q_on_the_rules_transitions_instead_of_cloning
         let model = swarmlens::policy::model::Model::load(out.join("model")).unwrap();
         let card = card(&out.join("model"));
         assert_eq!(card["training_extensions"][0]["actor"], actor);
-        assert_eq!(card["training_extensions"].as_array().unwrap().len(), entries.len());
+        assert_eq!(
+            card["training_extensions"].as_array().unwrap().len(),
+            entries.len()
+        );
         distance_to_reynolds(&model.team("prey").unwrap().actor)
     };
     let clone = run("clone", "clone", 0.0);

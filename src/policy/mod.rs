@@ -115,10 +115,7 @@ impl Mlp {
                 .collect();
             let wt = Tensor::from_vec(wv, (o, i), &Device::Cpu)?;
             let bt = Tensor::from_vec(bv, o, &Device::Cpu)?;
-            layers.push((
-                Var::from_tensor(&wt)?,
-                Var::from_tensor(&bt)?,
-            ));
+            layers.push((Var::from_tensor(&wt)?, Var::from_tensor(&bt)?));
         }
         Ok(Mlp { spec, layers })
     }
@@ -189,8 +186,7 @@ impl Mlp {
             .layers
             .iter()
             .map(|(w, b)| Ok((plain_f32(w.as_tensor())?, plain_f32(b.as_tensor())?)))
-            .collect::<candle_core::Result<Vec<_>>>()
-            ?;
+            .collect::<candle_core::Result<Vec<_>>>()?;
         let guards: Vec<_> = tensors
             .iter()
             .map(|(w, b)| (w.storage_and_layout(), b.storage_and_layout()))

@@ -151,11 +151,26 @@ impl TrainConfig {
             ("[learn]", "gamma", l.gamma, Range::within(0.0, 1.0)),
             ("[learn]", "tau", l.tau, Range::within(0.0, 1.0)),
             ("[learn]", "grad_clip", l.grad_clip, Range::above(0.0)),
-            ("[learn]", "weight_decay", l.weight_decay, Range::at_least(0.0)),
+            (
+                "[learn]",
+                "weight_decay",
+                l.weight_decay,
+                Range::at_least(0.0),
+            ),
             ("[learn]", "action_reg", l.action_reg, Range::at_least(0.0)),
             ("[explore]", "noise", x.noise, Range::at_least(0.0)),
-            ("[explore]", "random_start", x.random_start, Range::within(0.0, 1.0)),
-            ("[explore]", "random_end", x.random_end, Range::within(0.0, 1.0)),
+            (
+                "[explore]",
+                "random_start",
+                x.random_start,
+                Range::within(0.0, 1.0),
+            ),
+            (
+                "[explore]",
+                "random_end",
+                x.random_end,
+                Range::within(0.0, 1.0),
+            ),
         ];
         for (table, key, v, range) in ranges {
             range.check(v).map_err(|m| bad(table, key, m))?;

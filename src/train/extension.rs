@@ -216,10 +216,13 @@ impl LearnConfig {
 
     /// The `imitate` entry with its index, if any.
     pub fn imitate(&self) -> Option<(usize, &Imitate)> {
-        self.extension.iter().enumerate().find_map(|(i, e)| match e {
-            Extension::Imitate(im) => Some((i, im)),
-            _ => None,
-        })
+        self.extension
+            .iter()
+            .enumerate()
+            .find_map(|(i, e)| match e {
+                Extension::Imitate(im) => Some((i, im)),
+                _ => None,
+            })
     }
 
     /// The `init` entries with their indices, in the order of the file.
@@ -245,12 +248,19 @@ impl LearnConfig {
                 _ => e.kind() == f.kind(),
             });
             if let Some(j) = duplicate {
-                let key = if matches!(e, Extension::Init(_)) { "team" } else { "kind" };
+                let key = if matches!(e, Extension::Init(_)) {
+                    "team"
+                } else {
+                    "kind"
+                };
                 return Err(Error::input(
                     path,
                     at,
                     key,
-                    format!("repeats {}: write each option once", entry_name(j, e.kind())),
+                    format!(
+                        "repeats {}: write each option once",
+                        entry_name(j, e.kind())
+                    ),
                 ));
             }
             let (key, v, range) = match e {
@@ -261,7 +271,9 @@ impl LearnConfig {
                     continue
                 }
             };
-            range.check(v).map_err(|m| Error::input(path, &at, key, m))?;
+            range
+                .check(v)
+                .map_err(|m| Error::input(path, &at, key, m))?;
         }
         let Some((i, im)) = self.imitate().filter(|(_, im)| im.student > 0.0) else {
             return Ok(());

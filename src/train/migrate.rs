@@ -176,7 +176,10 @@ pub fn migrate_train_config(path: &Path, text: &str) -> Result<Option<String>> {
 /// A new entry `kind = "..."`, with the comment lines `prefix` above its header (after a blank line).
 fn entry(kind: &str, prefix: Option<toml_edit::RawString>) -> Table {
     let mut e = Table::new();
-    let comments = prefix.as_ref().and_then(|p| p.as_str()).map(str::trim_start);
+    let comments = prefix
+        .as_ref()
+        .and_then(|p| p.as_str())
+        .map(str::trim_start);
     if let Some(c) = comments.filter(|c| !c.is_empty()) {
         e.decor_mut().set_prefix(format!("\n{c}"));
     }
