@@ -126,7 +126,7 @@ impl TrainConfig {
 
     /// Refuse values no run can use (NaN, negative rates, a discount above 1, an empty layer, an
     /// inconsistent extension); an error names `path`, the table or entry and the key.
-    pub(super) fn check(&self, path: &Path) -> Result<()> {
+    fn check(&self, path: &Path) -> Result<()> {
         let bad = |table: &str, field: &str, msg: String| Error::input(path, table, field, msg);
         if self.episodes == 0 {
             return Err(bad("train", "episodes", "must be > 0".into()));

@@ -95,10 +95,10 @@ pub(super) fn refuse_old_keys(path: &Path, text: &str) -> Result<()> {
     Ok(())
 }
 
-/// Rewrite the training config `text` (read from `path`) into the current form: the old keys of
-/// [`super::migrate`]'s list become `[[learn.extension]]` entries, defaults are dropped, and everything
-/// else (comments, blank lines, the order of keys) stays as written. `None` when the text uses no old key
-/// (it is already current); an error when it is no TOML.
+/// Rewrite the training config `text` (read from `path`) into the current form: the old keys (this
+/// module's docs list them) become `[[learn.extension]]` entries, defaults are dropped, and everything else
+/// (comments, blank lines, the order of keys) stays as written. `None` when the text uses no old key (it is
+/// already current); an error naming the line when it is no TOML.
 pub fn migrate_train_config(path: &Path, text: &str) -> Result<Option<String>> {
     let mut doc: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
         let at = e.span().map_or(0, |s| s.start.min(text.len()));
