@@ -12,7 +12,7 @@
 //!
 //! The files: [`config`] (the config and its checks), [`extension`] (the extension entries), [`migrate`]
 //! (configs of the old spelling), [`trainer`] (the [`Trainer`], its `impl` split by phase: set-up,
-//! rollouts, updates, checkpoints, the model card), [`run`] (the `swarmlens train` command), and the
+//! rollouts, updates, checkpoints, the model card), [`run`](mod@run) (the `swarmlens train` command), and the
 //! algorithm's parts: [`maddpg`] (one team's learner), [`replay`] (the replay buffer), [`adam`] (the
 //! optimiser).
 
