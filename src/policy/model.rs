@@ -1,6 +1,12 @@
 //! Model directories: `actor*.safetensors`, `critic*.safetensors` and `model.json` (task, layouts, network
 //! shapes, training config, seed, code commit, final metrics, feature masks), and the policy controller
 //! that acts with them.
+//!
+//! A card's `format` is [`FORMAT`] for the cards this build writes; cards of every format in
+//! [`FORMATS`] load. Format 1 spelled the training config's experimental options as flat keys
+//! (`train_config.learn.n_step`, `train_config.imitate`, `train_config.init`, ...); format 2 lists them
+//! (`train_config.learn.extension`, also `training_extensions`). The parts read here, the task, the teams'
+//! networks, layouts and masks and the reward shaping, are the same in both.
 
 use super::{Mlp, MlpSpec};
 use crate::control::Controller;
@@ -54,6 +60,12 @@ struct TeamJson {
     mask: Vec<String>,
 }
 
+/// The `format` of the model cards this build writes.
+pub const FORMAT: &str = "swarmlens-model-2";
+
+/// The card formats this build reads.
+pub const FORMATS: [&str; 2] = ["swarmlens-model-1", FORMAT];
+
 /// The world's modifiers as a format-2 card records them (only what loading needs).
 #[derive(Deserialize)]
 struct ModifiersJson {
@@ -63,6 +75,9 @@ struct ModifiersJson {
 
 #[derive(Deserialize)]
 struct ModelJson {
+    /// Absent in hand-written cards, read as the current format.
+    #[serde(default)]
+    format: Option<String>,
     /// Format 1: the shaping potential, if any.
     #[serde(default)]
     reward_shaping: Option<Shaping>,
@@ -108,6 +123,16 @@ impl Model {
                         inner.to_string(),
                     )
                 })?;
+        if let Some(f) = mj.format.as_deref().filter(|f| !FORMATS.contains(f)) {
+            return Err(Error::model(
+                &path,
+                "format",
+                format!(
+                    "{f:?} is not a card format this build reads ({})",
+                    FORMATS.join(", ")
+                ),
+            ));
+        }
         let mut teams = Vec::new();
         let shaping = mj.reward_shaping.or_else(|| {
             mj.modifiers.as_ref().and_then(|m| {

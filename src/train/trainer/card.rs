@@ -1,0 +1,84 @@
+//! The [`Trainer`]'s model directory (`DIR/model/`, and the snapshots): actor and critic per team and the
+//! model card `model.json` (format `swarmlens-model-2`), which records the task, the world and its hash,
+//! the layouts and network shapes, the training config with its extension entries, the seed, the code
+//! commit, the counters and the final metrics. Cards of format 1 (written before the extensions were a
+//! list) differ only in `format`, the spelling of `train_config` and the missing `training_extensions`;
+//! [`crate::policy::model::Model::load`] reads both ([`crate::policy::model::FORMATS`]).
+
+use super::Trainer;
+use crate::error::Result;
+use crate::io::create_dir;
+use std::path::Path;
+
+impl Trainer {
+    /// Write the model directory: actor and critic per learning team and `model.json`.
+    pub fn save_model(&self, dir: &Path, final_metrics: serde_json::Value) -> Result<()> {
+        create_dir(dir)?;
+        let env = &self.batch.envs[0];
+        let single = self.world.teams.len() == 1;
+        let mut teams = serde_json::Map::new();
+        for (t, name) in self.world.teams.iter().enumerate() {
+            let (actor, critic, mask, frozen_from) = match (&self.learners[t], &self.frozen[t]) {
+                (Some(l), _) => (
+                    &l.actor,
+                    &l.critic,
+                    self.masks[t]
+                        .iter()
+                        .map(|&i| env.obs_layout(t).slots[i].name.clone())
+                        .collect::<Vec<String>>(),
+                    None,
+                ),
+                (None, Some(p)) => (
+                    &p.actor,
+                    &p.critic,
+                    p.mask.clone(),
+                    self.cfg.frozen.get(name).map(|d| d.display().to_string()),
+                ),
+                (None, None) => continue,
+            };
+            let (af, cf) = if single {
+                (
+                    "actor.safetensors".to_string(),
+                    "critic.safetensors".to_string(),
+                )
+            } else {
+                (
+                    format!("actor_{name}.safetensors"),
+                    format!("critic_{name}.safetensors"),
+                )
+            };
+            actor.save(dir.join(&af))?;
+            critic.save(dir.join(&cf))?;
+            let mut entry = serde_json::json!({
+                "actor": af, "critic": cf,
+                "actor_net": actor.spec, "critic_net": critic.spec,
+                "obs_layout": env.obs_layout(t), "action_layout": env.action_layout(t),
+                "mask": mask,
+            });
+            if let Some(from) = frozen_from {
+                entry["frozen_from"] = from.into();
+            }
+            teams.insert(name.clone(), entry);
+        }
+        let model = serde_json::json!({
+            "format": crate::policy::model::FORMAT,
+            "modifiers": crate::task::modifiers_card(&self.world)?,
+            "task": env.task().name(),
+            "world": crate::io::card_path(&self.world.file),
+            "world_hash": self.world.hash,
+            "seed": self.cfg.seed,
+            "code_commit": code_commit(),
+            "train_config": self.cfg,
+            "training_extensions": self.cfg.learn.extension,
+            "counters": self.counters,
+            "teams": teams,
+            "final_metrics": final_metrics,
+        });
+        crate::io::write_json(dir.join("model.json"), &model)
+    }
+}
+
+/// The git commit this binary was built from (or "unknown").
+pub fn code_commit() -> String {
+    env!("SWARMLENS_COMMIT").to_string()
+}
