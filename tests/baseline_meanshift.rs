@@ -231,7 +231,10 @@ fn the_site_term_moves_a_robot_off_the_shapes_edge_to_the_free_corner_of_a_trian
     assert_eq!(ms.best_site(task, core, &[core, a2, b2], 1.02), None);
     assert_eq!(ms.desired(task, core, &[core, a2, b2]), [0.0, 0.0]);
     // without the entry the term is absent
-    let off = MeanShiftParams { term: vec![], ..site };
+    let off = MeanShiftParams {
+        term: vec![],
+        ..site
+    };
     assert_eq!(MeanShift::new(off).desired(task, p, &[p, a, b]), [0.0, 0.0]);
 }
 
@@ -253,7 +256,10 @@ fn bad_settings_and_worlds_are_clear_errors() {
     let e = bad("[meanshift]\navoid = nan\n");
     assert!(e.contains("avoid"), "{e}");
     let e = bad("[[meanshift.term]]\nkind = \"lloyd\"\ngain = -1.0\n");
-    assert!(e.contains("meanshift.term[0] (lloyd)") && e.contains("gain"), "{e}");
+    assert!(
+        e.contains("meanshift.term[0] (lloyd)") && e.contains("gain"),
+        "{e}"
+    );
     let e = bad("[[meanshift.term]]\nkind = \"site\"\ngain = 1.0\nspacing = 0.9\n");
     assert!(e.contains("(site)") && e.contains("spacing"), "{e}");
     // the old flat keys: refused, the new form named

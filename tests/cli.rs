@@ -1014,7 +1014,9 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
     ])
     .unwrap();
     assert_eq!(
-        swarmlens::dynamics::DynamicsSpec::of(&changed).unwrap().filter,
+        swarmlens::dynamics::DynamicsSpec::of(&changed)
+            .unwrap()
+            .filter,
         [swarmlens::dynamics::FilterSpec::Shield(
             swarmlens::dynamics::ShieldSpec { range: 1.2 }
         )]
@@ -1060,7 +1062,10 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
         ("dynamics.filter.sheild.range=1.0", "sheild"),
         ("dynamics.filter.shield=off", "no entry"),
         // an old flat key: refused, the new form named
-        ("task.shield_range=1.01", "dynamics.filter.shield.range=1.01"),
+        (
+            "task.shield_range=1.01",
+            "dynamics.filter.shield.range=1.01",
+        ),
         ("nothing.here=1", "nothing"),
         ("population.7.count=1", "no index 7"),
         ("population.count=1", "give an index"),

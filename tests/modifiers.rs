@@ -72,11 +72,7 @@ fn the_potential_term_pays_the_discounted_change_of_the_distance_outside_the_sha
     // three robots at rest 0.5, 1.0 and 1.5 m right of the edge cell centre (0.45, 0.05): each lies that
     // minus the inside radius (0.1 / sqrt 2) outside; at rest phi' = phi, so a step pays (gamma - 1) phi
     let p = [[0.95, 0.05], [1.45, 0.05], [1.95, 0.05]];
-    let w = world(
-        p,
-        "",
-        &term("potential", "weight = 2.0\ngamma = 0.5"),
-    );
+    let w = world(p, "", &term("potential", "weight = 2.0\ngamma = 0.5"));
     let inside = 0.1 / 2.0f64.sqrt();
     let want: Vec<f64> = [0.5, 1.0, 1.5]
         .iter()
@@ -98,14 +94,21 @@ fn the_difference_term_pays_each_robot_the_cells_only_it_occupies() {
     let p = [[-0.25, 0.05], [-0.15, 0.05], [0.25, 0.05]];
     let base = rewards(&world(p, "", ""), &REST);
     let gain = |w: f64| -> Vec<f64> {
-        let r = rewards(&world(p, "", &term("difference", &format!("weight = {w}"))), &REST);
+        let r = rewards(
+            &world(p, "", &term("difference", &format!("weight = {w}"))),
+            &REST,
+        );
         r.iter().zip(&base).map(|(a, b)| a - b).collect()
     };
     let one = gain(1.0);
     assert!(one[2] > one[0] && one[0] > 0.0, "{one:?}");
     assert!((one[0] - one[1]).abs() < 1e-6, "a symmetric pair: {one:?}");
     let half = gain(0.5);
-    assert!(close(&half, &one.iter().map(|x| 0.5 * x).collect::<Vec<_>>(), 1e-6));
+    assert!(close(
+        &half,
+        &one.iter().map(|x| 0.5 * x).collect::<Vec<_>>(),
+        1e-6
+    ));
 }
 
 #[test]
@@ -132,7 +135,11 @@ fn the_crowding_difference_charges_the_one_robot_that_alone_blocks_another() {
     // without robot 1 nearby, robot 0 is rewarded and nobody pays
     let apart = [[0.05, 0.45], [1.5, 0.6], [1.5, -1.0]];
     let r = rewards(
-        &world(apart, crowded, &term("crowding_difference", "weight = 0.75")),
+        &world(
+            apart,
+            crowded,
+            &term("crowding_difference", "weight = 0.75"),
+        ),
         &REST,
     );
     assert!(close(&r, &[1.0, 0.0, 0.0], 1e-6), "{r:?}");
@@ -151,11 +158,12 @@ fn the_shield_cost_charges_each_robot_for_how_far_the_shield_moved_its_action() 
     let (p, a) = HEAD_ON;
     let (app, _) = applied(&world(p, "", SHIELD), &a);
     let moved: Vec<f64> = (0..3)
-        .map(|i| {
-            ((app[2 * i] - a[2 * i]) as f64).hypot((app[2 * i + 1] - a[2 * i + 1]) as f64)
-        })
+        .map(|i| ((app[2 * i] - a[2 * i]) as f64).hypot((app[2 * i + 1] - a[2 * i + 1]) as f64))
         .collect();
-    assert!(moved[0] > 0.1 && moved[1] > 0.1 && moved[2] == 0.0, "{moved:?}");
+    assert!(
+        moved[0] > 0.1 && moved[1] > 0.1 && moved[2] == 0.0,
+        "{moved:?}"
+    );
     let base = rewards(&world(p, "", SHIELD), &a);
     let costly = rewards(
         &world(p, "", &(term("shield_cost", "weight = 0.5") + SHIELD)),
@@ -179,7 +187,11 @@ fn the_shield_keeps_the_pushed_pair_apart_and_leaves_a_free_robot_alone() {
     assert_eq!(&app[4..], &a[4..], "the free robot's action, bit for bit");
     assert!(app[0] < 1.0 && app[2] > -1.0, "the pair is braked: {app:?}");
     let (free, free_env) = applied(&world(p, "", ""), &a);
-    assert_eq!(free, a.to_vec(), "without the filter the actions are as given");
+    assert_eq!(
+        free,
+        a.to_vec(),
+        "without the filter the actions are as given"
+    );
     let gap = |e: &Env| {
         let q = e.sim().positions();
         (q[0][0] - q[1][0]).hypot(q[0][1] - q[1][1])
@@ -274,7 +286,11 @@ fn an_old_flat_key_is_refused_naming_its_new_form_and_migrate_rewrites_it() {
         .arg(&file)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let new = std::fs::read_to_string(&file).unwrap();
     assert!(new.contains("# kept"), "{new}");
     let w = swarmlens::world::World::load(&file).unwrap();
@@ -292,7 +308,9 @@ fn an_old_flat_key_is_refused_naming_its_new_form_and_migrate_rewrites_it() {
         a.observe_extra,
         [swarmlens::task::assembly::ObserveExtra::VoronoiCentroid]
     );
-    assert!(swarmlens::dynamics::DynamicsSpec::of(&w).unwrap().has("shield"));
+    assert!(swarmlens::dynamics::DynamicsSpec::of(&w)
+        .unwrap()
+        .has("shield"));
     Env::new(&w, 0).unwrap();
     // a second run: nothing to do
     let out = std::process::Command::new(bin)
@@ -307,7 +325,11 @@ fn an_old_flat_key_is_refused_naming_its_new_form_and_migrate_rewrites_it() {
 fn every_world_and_controller_config_in_the_repository_loads() {
     let root = common::root();
     let mut files = Vec::new();
-    let mut stack = vec![root.join("worlds"), root.join("models"), root.join("tests/data")];
+    let mut stack = vec![
+        root.join("worlds"),
+        root.join("models"),
+        root.join("tests/data"),
+    ];
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap() {
             let p = e.unwrap().path();
@@ -334,5 +356,8 @@ fn every_world_and_controller_config_in_the_repository_loads() {
             configs += 1;
         }
     }
-    assert!(worlds >= 30 && configs >= 10, "{worlds} worlds, {configs} configs");
+    assert!(
+        worlds >= 30 && configs >= 10,
+        "{worlds} worlds, {configs} configs"
+    );
 }

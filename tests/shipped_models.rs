@@ -36,7 +36,10 @@ const WORLDS: [(&str, &str); 10] = [
 /// Directories evaluated with `--set` overrides of that world (their README's): models that see more than
 /// the paper's observation.
 const SETS: [(&str, &[&str]); 2] = [
-    ("assembly/lloyd/clone_centroid", &["task.observe_extra=voronoi_centroid"]),
+    (
+        "assembly/lloyd/clone_centroid",
+        &["task.observe_extra=voronoi_centroid"],
+    ),
     (
         "assembly/lloyd/clone_centroid_s3",
         &["task.observe_extra=voronoi_centroid"],

@@ -2,8 +2,8 @@
 mod common;
 
 use std::path::PathBuf;
-use swarmlens::task::assembly::{Assembly, AssemblySpec, ObserveExtra, PlacementSpec};
 use swarmlens::spatial::View;
+use swarmlens::task::assembly::{Assembly, AssemblySpec, ObserveExtra, PlacementSpec};
 use swarmlens::world::Arena;
 
 const ARENA: Arena = Arena::Walled { half_width: 2.0 };
@@ -528,7 +528,9 @@ fn assert_refused(extra: &str, key: &str) {
 #[test]
 fn a_team_share_of_the_reward_splits_the_rewarded_robots_reward_with_the_team() {
     for (w, want) in [(0.0, [1.0, 0.0]), (0.5, [0.75, 0.25]), (1.0, [0.5, 0.5])] {
-        let world = common::world(&one_in_one_out(&format!("[[task.reward]]\nterm = \"team\"\nweight = {w}")));
+        let world = common::world(&one_in_one_out(&format!(
+            "[[task.reward]]\nterm = \"team\"\nweight = {w}"
+        )));
         let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
         let rewards = env.step(&[&[0.0; 4]]).unwrap().rewards;
         for (r, want) in rewards[0].iter().zip(want) {
@@ -586,7 +588,11 @@ fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
     let a = [0.02, 0.03];
     for b in [[0.27, 0.23], [0.09, 0.06]] {
         let reward = |w: f64| {
-            let world = common::world(&two_robots(a, b, &format!("[[task.reward]]\nterm = \"difference\"\nweight = {w}")));
+            let world = common::world(&two_robots(
+                a,
+                b,
+                &format!("[[task.reward]]\nterm = \"difference\"\nweight = {w}"),
+            ));
             let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
             env.step(&[&[0.0; 4]]).unwrap().rewards[0].clone()
         };
@@ -606,12 +612,19 @@ fn a_difference_reward_pays_each_robot_the_cells_only_it_occupies() {
     }
     // overlapping discs earn less than apart ones
     let own = |b: [f64; 2]| {
-        let world = common::world(&two_robots(a, b, "[[task.reward]]\nterm = \"difference\"\nweight = 1"));
+        let world = common::world(&two_robots(
+            a,
+            b,
+            "[[task.reward]]\nterm = \"difference\"\nweight = 1",
+        ));
         let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
         env.step(&[&[0.0; 4]]).unwrap().rewards[0][0]
     };
     assert!(own([0.09, 0.06]) < own([0.27, 0.23]));
-    assert_refused("[[task.reward]]\nterm = \"difference\"\nweight = -1", "difference");
+    assert_refused(
+        "[[task.reward]]\nterm = \"difference\"\nweight = -1",
+        "difference",
+    );
 }
 
 #[test]
@@ -691,7 +704,10 @@ fn a_crowding_difference_charges_each_robot_for_the_rewards_it_alone_blocks() {
     };
     assert_eq!(rewards(0.0), vec![0.0, 0.0]);
     assert_eq!(rewards(1.0), vec![0.0, -1.0]);
-    assert_refused("[[task.reward]]\nterm = \"crowding_difference\"\nweight = -1", "crowding_difference");
+    assert_refused(
+        "[[task.reward]]\nterm = \"crowding_difference\"\nweight = -1",
+        "crowding_difference",
+    );
 }
 
 #[test]
@@ -703,18 +719,27 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
         env.sim().velocities().to_vec()
     };
     // 0.2 apart, the reflex's range 1.5 r_avoid = 0.3: pushed apart along x, equally
-    let v = velocities([0.25, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5");
+    let v = velocities(
+        [0.25, 0.05],
+        "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5",
+    );
     assert!(v[0][0] < -1e-3 && v[1][0] > 1e-3, "{v:?}");
     assert!(
         (v[0][0] + v[1][0]).abs() < 1e-9 && v[0][1].abs() < 1e-9,
         "{v:?}"
     );
     // a larger intrusion pushes harder
-    let closer = velocities([0.15, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5");
+    let closer = velocities(
+        [0.15, 0.05],
+        "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5",
+    );
     assert!(closer[1][0] > v[1][0], "{closer:?} vs {v:?}");
     // out of range, or without the reflex: no push
     for (b, extra) in [
-        ([0.4, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5"),
+        (
+            [0.4, 0.05],
+            "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 1.5",
+        ),
         ([0.25, 0.05], ""),
     ] {
         let v = velocities(b, extra);
@@ -725,7 +750,11 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
     }
     // the reflex is added to the policy's action and clipped to the action box: a full push toward the
     // neighbour is slowed, not reversed, by a weak reflex
-    let world = common::world(&two_robots([0.05, 0.05], [0.25, 0.05], "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 0.2"));
+    let world = common::world(&two_robots(
+        [0.05, 0.05],
+        [0.25, 0.05],
+        "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 0.2",
+    ));
     let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
     env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
     let slowed = env.sim().velocities()[0][0];
@@ -734,7 +763,10 @@ fn an_avoidance_reflex_pushes_robots_apart_inside_its_range_only() {
     env.step(&[&[1.0, 0.0, -1.0, 0.0]]).unwrap();
     let free = env.sim().velocities()[0][0];
     assert!(slowed > 0.0 && slowed < free, "{slowed} vs {free}");
-    assert_refused("[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 3.0", "range");
+    assert_refused(
+        "[[dynamics.filter]]\nkind = \"reflex\"\ngain = 1.0\nrange = 3.0",
+        "range",
+    );
 }
 
 #[test]
@@ -768,7 +800,10 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
         env.step(&[&[0.3, -0.7, -0.2, 0.9]]).unwrap();
         env.sim().velocities().to_vec()
     };
-    assert_eq!(velocities("[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0"), velocities(""));
+    assert_eq!(
+        velocities("[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0"),
+        velocities("")
+    );
     // a pair already too close at rest is pushed apart as fast as the force box allows: 0.1 m apart,
     // each robot gains at most 0.1 m/s in a step of 0.1 s (1 N on 1 kg), so the gap grows by 0.02 m
     let world = common::world(&two_robots(
@@ -779,8 +814,14 @@ fn a_safety_shield_keeps_robots_apart_and_leaves_free_robots_alone() {
     let mut env = swarmlens::task::Env::new(&world, 0).unwrap();
     env.step(&[&[0.0; 4]]).unwrap();
     assert!((dist(&env) - 0.12).abs() < 1e-6, "{}", dist(&env));
-    assert_refused("[[dynamics.filter]]\nkind = \"shield\"\nrange = 2.5", "range");
-    assert_refused("[[dynamics.filter]]\nkind = \"shield\"\nrange = -1.0", "range");
+    assert_refused(
+        "[[dynamics.filter]]\nkind = \"shield\"\nrange = 2.5",
+        "range",
+    );
+    assert_refused(
+        "[[dynamics.filter]]\nkind = \"shield\"\nrange = -1.0",
+        "range",
+    );
 }
 
 #[test]
@@ -838,7 +879,10 @@ fn the_shield_cost_charges_each_robot_for_how_far_the_shield_moved_its_action() 
     for ((r0, _, _), (r1, _, _)) in far.iter().zip(&far_costly).take(5) {
         assert_eq!(r0, r1);
     }
-    assert_refused("[[task.reward]]\nterm = \"shield_cost\"\nweight = 0.5", "shield_cost");
+    assert_refused(
+        "[[task.reward]]\nterm = \"shield_cost\"\nweight = 0.5",
+        "shield_cost",
+    );
     assert_refused("[[task.reward]]\nterm = \"shield_cost\"\nweight = -0.5\n[[dynamics.filter]]\nkind = \"shield\"\nrange = 1.0", "shield_cost");
 }
 

@@ -14,9 +14,9 @@
 //! (`turn_rate_deg`, the paper's θ). The paper's sums over the orientation zone are read as excluding the
 //! focal individual.
 
-use crate::spatial::Neighbours;
 use super::{check, check_range, rotate, unit_or, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
+use crate::spatial::Neighbours;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -12,9 +12,9 @@
 //! within `fov_deg / 2` of the heading (Reynolds's neighbourhood is a distance and an angle). Reynolds
 //! arbitrates with prioritised acceleration allocation; the weighted sum here is the usual simplification.
 
-use crate::spatial::Neighbours;
 use super::{check, check_range, rotate, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
+use crate::spatial::Neighbours;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -6,9 +6,9 @@
 //! drawn afresh for every agent and step. In the paper's setting ([`super::kinematic`]) the heading is set to
 //! it and the particle moves `v dt` along it; in the Rapier world the robot turns toward it.
 
-use crate::spatial::Neighbours;
 use super::{check, check_range, DriveParams, Flee, Frame, Rule, Walls};
 use crate::error::Result;
+use crate::spatial::Neighbours;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -117,21 +117,22 @@ impl DynamicsSpec {
             return Ok(DynamicsSpec::default());
         };
         let file = &world.file;
-        let spec: DynamicsSpec = toml::Value::Table(t.clone()).try_into().map_err(
-            |e: toml::de::Error| {
-                /// The file's `[dynamics]` table read from its text, whose errors have lines.
-                #[derive(Deserialize)]
-                struct Section {
-                    #[serde(default)]
-                    #[allow(dead_code)]
-                    dynamics: Option<DynamicsSpec>,
-                }
-                match toml::from_str::<Section>(&world.text) {
-                    Err(located) => crate::io::toml_error(file, &world.text, &located),
-                    Ok(_) => Error::input(file, "dynamics", "filter", e.message().trim()),
-                }
-            },
-        )?;
+        let spec: DynamicsSpec =
+            toml::Value::Table(t.clone())
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    /// The file's `[dynamics]` table read from its text, whose errors have lines.
+                    #[derive(Deserialize)]
+                    struct Section {
+                        #[serde(default)]
+                        #[allow(dead_code)]
+                        dynamics: Option<DynamicsSpec>,
+                    }
+                    match toml::from_str::<Section>(&world.text) {
+                        Err(located) => crate::io::toml_error(file, &world.text, &located),
+                        Ok(_) => Error::input(file, "dynamics", "filter", e.message().trim()),
+                    }
+                })?;
         for (k, f) in spec.filter.iter().enumerate() {
             spec.check(k, f, file)?;
         }

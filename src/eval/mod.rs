@@ -9,9 +9,9 @@ pub mod summary;
 
 use crate::baseline::BaselineConfig;
 use crate::control::Controller;
-use crate::registry::ControllerSpec;
 use crate::error::{Error, Result};
 use crate::policy::model::Model;
+use crate::registry::ControllerSpec;
 use crate::task::Env;
 use crate::world::World;
 use std::path::PathBuf;

@@ -28,20 +28,50 @@ use toml_edit::{value, ArrayOfTables, DocumentMut, Item, Table};
 /// The old `[task]` keys and where each went.
 const MOVED_TASK_KEYS: [(&str, &str); 12] = [
     ("team_reward", "[[task.reward]] term = \"team\", weight = W"),
-    ("shaping", "[[task.reward]] term = \"potential\", weight = W"),
-    ("spacing_shaping", "[[task.reward]] term = \"potential\", spacing = W"),
-    ("shaping_gamma", "[[task.reward]] term = \"potential\", gamma = W"),
-    ("difference_reward", "[[task.reward]] term = \"difference\", weight = W"),
-    ("spacing_cost", "[[task.reward]] term = \"spacing_cost\", weight = W"),
+    (
+        "shaping",
+        "[[task.reward]] term = \"potential\", weight = W",
+    ),
+    (
+        "spacing_shaping",
+        "[[task.reward]] term = \"potential\", spacing = W",
+    ),
+    (
+        "shaping_gamma",
+        "[[task.reward]] term = \"potential\", gamma = W",
+    ),
+    (
+        "difference_reward",
+        "[[task.reward]] term = \"difference\", weight = W",
+    ),
+    (
+        "spacing_cost",
+        "[[task.reward]] term = \"spacing_cost\", weight = W",
+    ),
     (
         "crowding_difference",
         "[[task.reward]] term = \"crowding_difference\", weight = W",
     ),
-    ("shield_cost", "[[task.reward]] term = \"shield_cost\", weight = W"),
-    ("reflex_gain", "[[dynamics.filter]] kind = \"reflex\", gain = W"),
-    ("reflex_range", "[[dynamics.filter]] kind = \"reflex\", range = W"),
-    ("shield_range", "[[dynamics.filter]] kind = \"shield\", range = W"),
-    ("centroid_obs", "[task] observe_extra = [\"voronoi_centroid\"]"),
+    (
+        "shield_cost",
+        "[[task.reward]] term = \"shield_cost\", weight = W",
+    ),
+    (
+        "reflex_gain",
+        "[[dynamics.filter]] kind = \"reflex\", gain = W",
+    ),
+    (
+        "reflex_range",
+        "[[dynamics.filter]] kind = \"reflex\", range = W",
+    ),
+    (
+        "shield_range",
+        "[[dynamics.filter]] kind = \"shield\", range = W",
+    ),
+    (
+        "centroid_obs",
+        "[task] observe_extra = [\"voronoi_centroid\"]",
+    ),
 ];
 
 /// The `--set` spelling of where an old key went.
@@ -97,7 +127,8 @@ pub fn refuse_moved_keys(task: &toml::Table, file: &Path, text: &str) -> Result<
 
 /// The number a TOML item holds (a float or an integer).
 fn number(item: &Item) -> Option<f64> {
-    item.as_float().or_else(|| item.as_integer().map(|i| i as f64))
+    item.as_float()
+        .or_else(|| item.as_integer().map(|i| i as f64))
 }
 
 /// Whether an old key's value is its old default (0, false): a key to drop.
@@ -165,7 +196,11 @@ pub fn migrate_world(text: &str, file: &Path) -> Result<Option<String>> {
         reward.push(entry(
             "term",
             "potential",
-            &[("weight", shaping), ("spacing", spacing_shaping), ("gamma", gamma)],
+            &[
+                ("weight", shaping),
+                ("spacing", spacing_shaping),
+                ("gamma", gamma),
+            ],
         ));
     }
     for (name, w) in [
@@ -195,7 +230,10 @@ pub fn migrate_world(text: &str, file: &Path) -> Result<Option<String>> {
         filter.push(entry("kind", "shield", &[("range", Some(r))]));
     }
     if !comments.is_empty() {
-        let first = reward.iter_mut().next().or_else(|| filter.iter_mut().next());
+        let first = reward
+            .iter_mut()
+            .next()
+            .or_else(|| filter.iter_mut().next());
         match first {
             Some(t) => t.decor_mut().set_prefix(format!("\n{comments}")),
             None => task.decor_mut().set_suffix(format!("\n{comments}")),
@@ -236,7 +274,11 @@ pub fn migrate_controller_config(text: &str, file: &Path) -> Result<Option<Strin
         terms.push(entry("kind", "lloyd", &[("gain", Some(g))]));
     }
     if let Some(g) = site {
-        terms.push(entry("kind", "site", &[("gain", Some(g)), ("spacing", spacing)]));
+        terms.push(entry(
+            "kind",
+            "site",
+            &[("gain", Some(g)), ("spacing", spacing)],
+        ));
     }
     if !terms.is_empty() {
         ms.insert("term", Item::ArrayOfTables(terms));
@@ -249,7 +291,10 @@ pub fn refuse_moved_meanshift_keys(ms: &toml::Table, file: &Path) -> Result<()> 
     for (key, form) in [
         ("lloyd", "[[meanshift.term]] kind = \"lloyd\", gain = W"),
         ("site", "[[meanshift.term]] kind = \"site\", gain = W"),
-        ("site_spacing", "[[meanshift.term]] kind = \"site\", spacing = W"),
+        (
+            "site_spacing",
+            "[[meanshift.term]] kind = \"site\", spacing = W",
+        ),
     ] {
         if let Some(v) = ms.get(key) {
             return Err(Error::input(

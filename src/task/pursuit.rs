@@ -11,9 +11,9 @@
 //! `-wall_penalty` for every agent touching a wall.
 
 use super::layout::ObsLayout;
-use crate::spatial::{Neighbour, Observer, View};
 use crate::error::{Error, Result};
 use crate::sim::Contacts;
+use crate::spatial::{Neighbour, Observer, View};
 use serde::{Deserialize, Serialize};
 
 /// The `[task]` section of a pursuit world.

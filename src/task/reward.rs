@@ -109,7 +109,10 @@ impl TermSpec {
         match self {
             TermSpec::Team(w) => {
                 if !(w.weight.is_finite() && (0.0..=1.0).contains(&w.weight)) {
-                    return Err(bad("weight", format!("must be in [0, 1], got {}", w.weight)));
+                    return Err(bad(
+                        "weight",
+                        format!("must be in [0, 1], got {}", w.weight),
+                    ));
                 }
             }
             TermSpec::Potential(p) => {

@@ -515,9 +515,9 @@ impl World {
 
 /// Apply one `KEY=VALUE` override of [`World::load_with`] to a parsed world file.
 fn apply_set(doc: &mut toml::Table, set: &str) -> std::result::Result<(), String> {
-    let (key, value) = set.split_once('=').ok_or_else(|| {
-        "expected KEY=VALUE, e.g. dynamics.filter.shield.range=1.01".to_string()
-    })?;
+    let (key, value) = set
+        .split_once('=')
+        .ok_or_else(|| "expected KEY=VALUE, e.g. dynamics.filter.shield.range=1.01".to_string())?;
     let (key, value) = (key.trim(), value.trim());
     let value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
@@ -584,9 +584,7 @@ fn set_at(
                 set_at(t, &rest[1..], value, &format!("{here}.{i}"))
             }
             (Err(_), Some(tag)) => set_tagged(items, tag, rest, value, &here),
-            (Err(_), None) => Err(format!(
-                "{here:?} is a list: give an index, {here}.0.KEY"
-            )),
+            (Err(_), None) => Err(format!("{here:?} is a list: give an index, {here}.0.KEY")),
         },
         _ => Err(format!("{here:?} is not a table")),
     }

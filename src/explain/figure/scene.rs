@@ -2,9 +2,9 @@
 //! predators sped up), the probed team, observation overrides and noise, and the controllers of the run.
 
 use crate::control::{act_all, Controller};
-use crate::registry::ControllerSpec;
 use crate::error::{Error, Result};
 use crate::policy::model::Model;
+use crate::registry::ControllerSpec;
 use crate::task::{Env, ObsSettings};
 use crate::world::World;
 use std::path::PathBuf;

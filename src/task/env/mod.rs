@@ -1,0 +1,345 @@
+//! [`Env`]: one environment, a world with its simulation, task, action filters and reward terms.
+//!
+//! One type whose `impl` is spread by phase (as rapier's `physics_pipeline/`): set-up, reset and
+//! accessors here, observing in `observe.rs`, stepping (filters, physics, the paper's reward, the terms)
+//! in `step.rs`.
+
+mod observe;
+mod step;
+
+use super::layout::{ActionLayout, ObsLayout};
+use super::reward::{self, FilterTrace, RewardTerm, TermContext};
+use super::{assembly, pursuit, ObsSettings, Scene, Scratch, Snapshot, Task, TaskSpec};
+use crate::dynamics::{ActionFilter, DynamicsSpec};
+use crate::error::{Error, Result};
+use crate::robot::Drive;
+use crate::sim::{Sim, SimState};
+use crate::spatial::View;
+use crate::world::World;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// One environment: a world, its simulation and its task.
+pub struct Env {
+    world: World,
+    sim: Sim,
+    task: Task,
+    teams: Vec<usize>,
+    members: Vec<Vec<usize>>,
+    layouts: Vec<ObsLayout>,
+    action_layouts: Vec<ActionLayout>,
+    settings: ObsSettings,
+    overrides: Vec<Vec<(usize, f32)>>,
+    noise_rng: ChaCha8Rng,
+    actions: Vec<[f64; 2]>,
+    rewards: Vec<f64>,
+    /// The `[[dynamics.filter]]` list, applied in order before every step.
+    filters: Vec<Box<dyn ActionFilter>>,
+    /// Per filter: whether a reward term reads its input and output (then kept in `traces`).
+    traced: Vec<bool>,
+    /// The traced filters' actions of the last step.
+    traces: Vec<FilterTrace>,
+    /// The `[[task.reward]]` list, folded in order after the paper's reward.
+    terms: Vec<Box<dyn RewardTerm>>,
+    scratch: Scratch,
+}
+
+/// A view of `sim`'s agents (a free function, so that it can borrow beside a mutable task).
+fn live_view<'a>(sim: &'a Sim, teams: &'a [usize]) -> View<'a> {
+    View {
+        arena: sim.arena(),
+        positions: sim.positions(),
+        velocities: sim.velocities(),
+        headings: sim.headings(),
+        teams,
+    }
+}
+
+impl Env {
+    /// An environment of `world`, reset with `seed` (a world without a `[task]` section gets [`Task::Free`]).
+    pub fn new(world: &World, seed: u64) -> Result<Env> {
+        let n: usize = world.agent_count();
+        let spec = TaskSpec::of(world)?;
+        let dynamics = DynamicsSpec::of(world)?;
+        let terms_spec = spec
+            .as_ref()
+            .map(|s| s.reward().to_vec())
+            .unwrap_or_default();
+        let task = match spec {
+            None => Task::Free,
+            Some(TaskSpec::Assembly(s)) => {
+                if world.arena().is_torus() {
+                    return Err(Error::input(
+                        &world.file,
+                        "arena",
+                        "kind",
+                        "shape assembly needs a walled arena",
+                    ));
+                }
+                Task::Assembly(Box::new(assembly::Assembly::new(
+                    s,
+                    &world.file,
+                    n,
+                    world.arena().half_width(),
+                )?))
+            }
+            Some(TaskSpec::Pursuit(s)) => {
+                Task::Pursuit(pursuit::Pursuit::new(s, &world.teams, &world.file)?)
+            }
+        };
+        let mut teams = Vec::with_capacity(n);
+        for p in &world.populations {
+            teams.extend(std::iter::repeat_n(p.team, p.spec.count));
+        }
+        let members: Vec<Vec<usize>> = (0..world.teams.len())
+            .map(|t| (0..n).filter(|&i| teams[i] == t).collect())
+            .collect();
+        let mut action_layouts = Vec::new();
+        for (t, name) in world.teams.iter().enumerate() {
+            let drives: Vec<Drive> = world
+                .populations
+                .iter()
+                .filter(|p| p.team == t)
+                .map(|p| p.robot.drive)
+                .collect();
+            if drives.windows(2).any(|w| w[0] != w[1]) {
+                return Err(Error::input(
+                    &world.file,
+                    format!("team {name}"),
+                    "drive",
+                    "every robot of a team must have the same drive (they share a policy)",
+                ));
+            }
+            action_layouts.push(match drives.first() {
+                Some(Drive::Unicycle) => ActionLayout::unicycle(),
+                _ => ActionLayout::holonomic(),
+            });
+            match (&task, drives.first()) {
+                (Task::Pursuit(_), Some(Drive::Holonomic))
+                | (Task::Assembly(_), Some(Drive::Unicycle)) => {
+                    return Err(Error::input(
+                        &world.file,
+                        format!("team {name}"),
+                        "drive",
+                        format!(
+                            "the {} task needs {} robots",
+                            task.name(),
+                            if matches!(task, Task::Pursuit(_)) {
+                                "unicycle"
+                            } else {
+                                "holonomic"
+                            }
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        let layouts = world
+            .teams
+            .iter()
+            .map(|t| match &task {
+                Task::Assembly(a) => a.layout(t),
+                Task::Pursuit(p) => p.layout(t),
+                Task::Free => ObsLayout::new("free", t),
+            })
+            .collect();
+        let filters = dynamics.build(matches!(task, Task::Assembly(_)), &world.file)?;
+        reward::check_task(
+            &terms_spec,
+            task.name(),
+            dynamics.has("shield"),
+            &world.file,
+        )?;
+        let terms: Vec<Box<dyn RewardTerm>> = terms_spec.iter().map(|t| t.build(n)).collect();
+        let traced = filters
+            .iter()
+            .map(|f| terms.iter().any(|t| t.traces() == Some(f.kind())))
+            .collect();
+        let sim = Sim::new(world, seed)?;
+        let mut env = Env {
+            world: world.clone(),
+            sim,
+            task,
+            teams,
+            members,
+            layouts,
+            action_layouts,
+            settings: ObsSettings::default(),
+            overrides: vec![Vec::new(); world.teams.len()],
+            noise_rng: ChaCha8Rng::seed_from_u64(seed),
+            actions: vec![[0.0; 2]; n],
+            rewards: vec![0.0; n],
+            filters,
+            traced,
+            traces: Vec::new(),
+            terms,
+            scratch: Scratch::default(),
+        };
+        env.reset(seed)?;
+        Ok(env)
+    }
+
+    /// Start a new episode: robots respawned, the shape redrawn when randomised, all from `seed`.
+    pub fn reset(&mut self, seed: u64) -> Result<()> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(3);
+        if let Task::Assembly(a) = &mut self.task {
+            a.reset(&mut rng)?;
+        }
+        self.sim = Sim::new(&self.world, seed)?;
+        // the last episode's actions are not this one's (`applied_actions` reads zeros until the first step)
+        self.actions.fill([0.0; 2]);
+        self.noise_rng = ChaCha8Rng::seed_from_u64(seed);
+        self.noise_rng.set_stream(2);
+        self.refresh();
+        Ok(())
+    }
+
+    /// Replace the simulation state (e.g. to replay a snapshot); the task keeps its shape.
+    pub fn set_state(&mut self, state: SimState) -> Result<()> {
+        self.sim = Sim::from_state(&self.world, state)?;
+        self.refresh();
+        Ok(())
+    }
+
+    fn refresh(&mut self) {
+        if let Task::Assembly(a) = &mut self.task {
+            a.update_occupancy(self.sim.positions());
+        }
+        if !self.terms.is_empty() {
+            let view = live_view(&self.sim, &self.teams);
+            let mut ctx = TermContext {
+                task: &self.task,
+                view: &view,
+                members: &self.members,
+                traces: &self.traces,
+                scratch: &mut self.scratch.asm,
+            };
+            for t in &mut self.terms {
+                t.on_state(&mut ctx);
+            }
+        }
+    }
+
+    /// Add a velocity change of `dv` m/s in a random direction (from `rng`) to every member of team `t`
+    /// (the impulse of the explanation's condition (f)); speeds stay within the robots' caps.
+    pub fn kick(&mut self, t: usize, dv: f64, rng: &mut impl Rng) -> Result<()> {
+        let mut state = self.sim.state().clone();
+        for &i in &self.members[t] {
+            let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let cap = self.sim.agents()[i].robot.max_speed;
+            let v = &mut state.velocities[i];
+            v[0] = (v[0] + dv * a.cos()).clamp(-cap, cap);
+            v[1] = (v[1] + dv * a.sin()).clamp(-cap, cap);
+        }
+        self.set_state(state)
+    }
+
+    /// Set the observation settings (overrides by layout name, noise); errors name an unknown pattern.
+    pub fn set_obs_settings(&mut self, s: ObsSettings) -> Result<()> {
+        let mut ov = vec![Vec::new(); self.layouts.len()];
+        for (t, l) in self.layouts.iter().enumerate() {
+            if !s.teams.is_empty() && !s.teams.contains(&self.world.teams[t]) {
+                continue;
+            }
+            for (pat, v) in &s.overrides {
+                for i in l.select(pat)? {
+                    ov[t].push((i, *v));
+                }
+            }
+        }
+        if !(s.noise_sigma.is_finite() && s.noise_sigma >= 0.0) {
+            return Err(Error::input(
+                "observation settings",
+                "noise",
+                "noise_sigma",
+                format!("must be finite and >= 0, got {}", s.noise_sigma),
+            ));
+        }
+        self.overrides = ov;
+        self.settings = s;
+        Ok(())
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+    /// The simulation.
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+    /// The task.
+    pub fn task(&self) -> &Task {
+        &self.task
+    }
+    /// Team names.
+    pub fn team_names(&self) -> &[String] {
+        &self.world.teams
+    }
+    /// Agent indices of team `t`.
+    pub fn members(&self, t: usize) -> &[usize] {
+        &self.members[t]
+    }
+    /// Team `t`'s actions as the last [`Self::step`] applied them, two per member in member order (as
+    /// `step` takes them), appended to `out`: the actions given, changed where an assembly task's reflex
+    /// or shield changed them (zeros before the first step).
+    pub fn applied_actions(&self, t: usize, out: &mut Vec<f32>) {
+        for &i in &self.members[t] {
+            out.extend(self.actions[i].iter().map(|&a| a as f32));
+        }
+    }
+    /// Team of every agent.
+    pub fn agent_teams(&self) -> &[usize] {
+        &self.teams
+    }
+    /// The observation layout of team `t`.
+    pub fn obs_layout(&self, t: usize) -> &ObsLayout {
+        &self.layouts[t]
+    }
+    /// The action layout of team `t`.
+    pub fn action_layout(&self, t: usize) -> &ActionLayout {
+        &self.action_layouts[t]
+    }
+    /// Observation length.
+    pub fn obs_len(&self) -> usize {
+        self.task.obs_len()
+    }
+    /// Whether the episode reached its length.
+    pub fn done(&self) -> bool {
+        self.sim.step_count() >= self.task.episode_steps()
+    }
+
+    /// A view of the live agents.
+    pub fn view(&self) -> View<'_> {
+        live_view(&self.sim, &self.teams)
+    }
+
+    /// The live scene (task, agents, occupancy).
+    pub fn scene(&self) -> Scene<'_> {
+        let occupied: &[bool] = match &self.task {
+            Task::Assembly(a) => a.occupied(),
+            Task::Pursuit(_) | Task::Free => &[],
+        };
+        Scene {
+            task: &self.task,
+            view: self.view(),
+            occupied,
+        }
+    }
+
+    /// A frozen copy of the current state.
+    pub fn snapshot(&self) -> Snapshot {
+        let occupied = match &self.task {
+            Task::Assembly(a) => a.occupied().to_vec(),
+            Task::Pursuit(_) | Task::Free => Vec::new(),
+        };
+        Snapshot {
+            state: self.sim.state().clone(),
+            teams: self.teams.clone(),
+            occupied,
+            task: self.task.clone(),
+        }
+    }
+}

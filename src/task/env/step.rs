@@ -1,0 +1,114 @@
+//! Stepping: the action filters, the physics step, the paper's reward and the world's reward terms in
+//! list order; and the task's metrics.
+
+use super::{live_view, Env};
+use crate::dynamics::FilterContext;
+use crate::error::{Error, Result};
+use crate::task::reward::{FilterTrace, TermContext};
+use crate::task::{StepInfo, Task};
+
+impl Env {
+    /// Advance one step. `actions[t]` holds team `t`'s actions, two per member in member order
+    /// (see [`Self::action_layout`]).
+    pub fn step(&mut self, actions: &[&[f32]]) -> Result<StepInfo> {
+        if actions.len() != self.members.len() {
+            return Err(Error::Invalid(format!(
+                "actions for {} teams, the world has {}",
+                actions.len(),
+                self.members.len()
+            )));
+        }
+        for (t, a) in actions.iter().enumerate() {
+            if a.len() != 2 * self.members[t].len() {
+                return Err(Error::Invalid(format!(
+                    "team {}: {} action values for {} members (2 each)",
+                    self.world.teams[t],
+                    a.len(),
+                    self.members[t].len()
+                )));
+            }
+            for (k, &i) in self.members[t].iter().enumerate() {
+                self.actions[i] = [a[2 * k] as f64, a[2 * k + 1] as f64];
+            }
+        }
+        self.traces.clear();
+        // the length scale of this episode's shape (a randomised shape changes it at every reset)
+        let spacing = match &self.task {
+            Task::Assembly(a) => a.r_avoid(),
+            Task::Pursuit(_) | Task::Free => 0.0,
+        };
+        let ctx = FilterContext {
+            sim: &self.sim,
+            teams: &self.teams,
+            spacing,
+        };
+        for (f, &traced) in self.filters.iter_mut().zip(&self.traced) {
+            let input = traced.then(|| self.actions.clone());
+            f.apply(&ctx, &mut self.actions);
+            if let Some(input) = input {
+                self.traces.push(FilterTrace {
+                    kind: f.kind(),
+                    input,
+                    output: self.actions.clone(),
+                });
+            }
+        }
+        let contacts = self.sim.step(&self.actions)?.clone();
+        for t in &mut self.terms {
+            t.before_step();
+        }
+        self.refresh();
+        // the paper's reward, then the world's terms in list order
+        self.rewards.fill(0.0);
+        let view = live_view(&self.sim, &self.teams);
+        match &self.task {
+            Task::Pursuit(p) => p.rewards(&self.teams, &self.actions, &contacts, &mut self.rewards),
+            Task::Assembly(a) => {
+                for (i, r) in self.rewards.iter_mut().enumerate() {
+                    *r = a.reward(
+                        &view,
+                        &view.observer(i),
+                        a.occupied(),
+                        &mut self.scratch.asm,
+                    );
+                }
+            }
+            Task::Free => {}
+        }
+        let mut ctx = TermContext {
+            task: &self.task,
+            view: &view,
+            members: &self.members,
+            traces: &self.traces,
+            scratch: &mut self.scratch.asm,
+        };
+        for t in &mut self.terms {
+            t.fold(&mut ctx, &mut self.rewards);
+        }
+        let rewards = self
+            .members
+            .iter()
+            .map(|m| m.iter().map(|&i| self.rewards[i] as f32).collect())
+            .collect();
+        Ok(StepInfo {
+            rewards,
+            contacts,
+            done: self.done(),
+        })
+    }
+
+    /// The task's metrics for the current state, in [`Task::metric_names`] order.
+    pub fn metrics(&mut self) -> Vec<f64> {
+        let mut out = Vec::new();
+        let contacts = self.sim.contacts().clone();
+        let view = self.view();
+        match &self.task {
+            Task::Assembly(a) => a.metrics(&view, &contacts, &mut out),
+            Task::Pursuit(p) => p.metrics(&view, &contacts, &mut Vec::new(), &mut out),
+            Task::Free => {
+                out.extend_from_slice(&[contacts.pairs.len() as f64, contacts.walls.len() as f64])
+            }
+        }
+        out
+    }
+}
