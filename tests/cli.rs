@@ -200,7 +200,12 @@ fn a_bad_value_in_a_tagged_table_names_its_table_line_and_key() {
     // own error: the message must still name the table, the entry's line and the key.
     let dir = common::tempdir();
     let o = dir.path().join("o");
-    let star = std::fs::read_to_string(common::root().join("worlds/star_assembly.toml")).unwrap();
+    // the star world with its robot and shape paths absolute, so that the copy reads them
+    let worlds = common::root().join("worlds");
+    let star = std::fs::read_to_string(worlds.join("star_assembly.toml"))
+        .unwrap()
+        .replace("\"../robots/", &format!("\"{}/../robots/", worlds.display()))
+        .replace("\"shapes/", &format!("\"{}/shapes/", worlds.display()));
     let line_of =
         |text: &str, start: &str| text.lines().position(|l| l.starts_with(start)).unwrap() + 1;
     // `sim` of the world file `world` must fail with `want` in its one line
