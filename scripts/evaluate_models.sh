@@ -33,7 +33,7 @@ for n in "${names[@]}"; do
         # every controller again with the robots under the safety shield the shipped model is deployed
         # with (models/assembly/shield/README.md)
         for c in policy random zero meanshift capt; do
-          ev assembly "worlds/$w.toml" "${w}_${c}_shield" $c --steps 300 --set task.shield_range=1.01
+          ev assembly "worlds/$w.toml" "${w}_${c}_shield" $c --steps 300 --set dynamics.filter.shield.range=1.01
         done
       done ;;
     pursuit_open|pursuit_open_body|pursuit_open_turn01|pursuit_open_turn0|pursuit_open_turn005|pursuit_open_turn0025|pursuit_open_turn0025_s6|pursuit_walled)

@@ -204,7 +204,10 @@ fn a_bad_value_in_a_tagged_table_names_its_table_line_and_key() {
     let worlds = common::root().join("worlds");
     let star = std::fs::read_to_string(worlds.join("star_assembly.toml"))
         .unwrap()
-        .replace("\"../robots/", &format!("\"{}/../robots/", worlds.display()))
+        .replace(
+            "\"../robots/",
+            &format!("\"{}/../robots/", worlds.display()),
+        )
         .replace("\"shapes/", &format!("\"{}/shapes/", worlds.display()));
     let line_of =
         |text: &str, start: &str| text.lines().position(|l| l.starts_with(start)).unwrap() + 1;

@@ -90,7 +90,7 @@ fn run_sim(case: &SimCase) -> (Vec<String>, Vec<(String, f64)>) {
             .unwrap_or_else(|e| panic!("{}: model: {e}", case.name))
     });
     let baselines = case.controller_config.as_ref().map(|c| {
-        swarmlens::baseline::BaselineConfig::load(&r.join(c))
+        swarmlens::baseline::BaselineConfig::load(r.join(c))
             .unwrap_or_else(|e| panic!("{}: controller config: {e}", case.name))
     });
     let spec = ControllerSpec::parse(&case.controller).unwrap();
@@ -114,8 +114,8 @@ fn run_sim(case: &SimCase) -> (Vec<String>, Vec<(String, f64)>) {
         for th in sim.headings() {
             h.update(th.to_bits().to_le_bytes());
         }
-        for t in 0..teams {
-            for a in &actions[t] {
+        for (t, acts) in actions.iter().enumerate() {
+            for a in acts {
                 h.update(a.to_bits().to_le_bytes());
             }
             env.applied_actions(t, &mut applied);

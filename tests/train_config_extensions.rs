@@ -231,13 +231,11 @@ fn the_migrate_command_rewrites_files_in_place_and_refuses_a_file_it_does_not_kn
         std::fs::read(&current_copy).unwrap(),
         std::fs::read(&current).unwrap()
     );
-    // a world file, or an ablation study's config (which sets `episodes` too), is no training config:
-    // refused with exit code 2 before any file is written
+    // an ablation study's config (which sets `episodes` too) is no training config, nor a file of another
+    // kind `migrate` knows: refused with exit code 2 before any file is written
     std::fs::write(&old, &old_text).unwrap();
-    for other in [
-        "worlds/pursuit_open.toml",
-        "models/pursuit_open/ablation/ablation_400.toml",
-    ] {
+    {
+        let other = "models/pursuit_open/ablation/ablation_400.toml";
         let other = common::root().join(other);
         let o = swarmlens(&["migrate", old.to_str().unwrap(), other.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2));

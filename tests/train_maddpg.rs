@@ -1036,14 +1036,17 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
         4,
         r#"
         episode_steps = 5
-        shaping = 1.0
-        spacing_cost = 3.0
-        team_reward = 0.5
-        difference_reward = 0.25
-        crowding_difference = 0.75
-        reflex_gain = 0.5
-        shield_range = 1.25
-        shield_cost = 0.5"#,
+        observe_extra = ["voronoi_centroid"]
+        reward = [
+            { term = "team", weight = 0.5 },
+            { term = "potential", weight = 1.0 },
+            { term = "difference", weight = 0.25 },
+            { term = "spacing_cost", weight = 3.0 },
+            { term = "crowding_difference", weight = 0.75 },
+            { term = "shield_cost", weight = 0.5 },
+        ]
+        [dynamics]
+        filter = [{ kind = "reflex", gain = 0.5 }, { kind = "shield", range = 1.25 }]"#,
     );
     std::fs::write(dir.path().join("world.toml"), world).unwrap();
     let base = std::fs::read_to_string(root.join("tests/data/train/tiny.toml")).unwrap();
@@ -1066,11 +1069,30 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
     tr.save_model(&out, serde_json::json!({})).unwrap();
     let card: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
-    assert_eq!(card["reward_shaping"]["weight"], 1.0);
-    assert_eq!(card["reward_cost"]["spacing_cost"], 3.0);
-    assert_eq!(card["reward_team"]["team_reward"], 0.5);
-    assert_eq!(card["reward_difference"]["difference_reward"], 0.25);
-    assert_eq!(card["reward_difference"]["crowding_difference"], 0.75);
+    // the world's modifier lists as written, defaults filled in
+    assert_eq!(card["format"], "swarmlens-model-2");
+    assert_eq!(
+        card["modifiers"],
+        serde_json::json!({
+            "reward": [
+                {"term": "team", "weight": 0.5},
+                {"term": "potential", "weight": 1.0, "spacing": 0.0, "gamma": 0.99},
+                {"term": "difference", "weight": 0.25},
+                {"term": "spacing_cost", "weight": 3.0},
+                {"term": "crowding_difference", "weight": 0.75},
+                {"term": "shield_cost", "weight": 0.5},
+            ],
+            "filters": [
+                {"kind": "reflex", "gain": 0.5, "range": 1.1},
+                {"kind": "shield", "range": 1.25},
+            ],
+            "observe_extra": ["voronoi_centroid"],
+        })
+    );
+    // the critic's shaping is read back from the list
+    let m = swarmlens::policy::model::Model::load(&out).unwrap();
+    let shaping = m.teams[0].shaping.unwrap();
+    assert_eq!((shaping.weight, shaping.spacing_weight), (1.0, 0.0));
     assert_eq!(
         card["training_extensions"],
         serde_json::json!([
@@ -1079,10 +1101,6 @@ fn a_models_card_records_every_reward_term_and_dynamics_setting_of_its_training_
             {"kind": "store_applied"},
         ])
     );
-    assert_eq!(card["dynamics"]["reflex_gain"], 0.5);
-    assert_eq!(card["dynamics"]["reflex_range"], 1.1);
-    assert_eq!(card["dynamics"]["shield_range"], 1.25);
-    assert_eq!(card["reward_cost"]["shield_cost"], 0.5);
     assert_eq!(
         card["train_config"]["learn"]["extension"],
         card["training_extensions"]
@@ -1096,11 +1114,12 @@ fn storing_the_applied_actions_changes_the_learning_only_where_a_shield_changed_
     let dir = common::tempdir();
     let root = common::root();
     let run = |shield: f64, store: bool| {
-        let world = assembly_world(
-            0.6,
-            12,
-            &format!("episode_steps = 40\nshield_range = {shield}"),
-        );
+        let filters = if shield > 0.0 {
+            format!("\n[[dynamics.filter]]\nkind = \"shield\"\nrange = {shield}")
+        } else {
+            String::new()
+        };
+        let world = assembly_world(0.6, 12, &format!("episode_steps = 40{filters}"));
         let name = format!("world_{shield}_{store}.toml");
         std::fs::write(dir.path().join(&name), world).unwrap();
         let base = std::fs::read_to_string(root.join("tests/data/train/tiny.toml")).unwrap();

@@ -13,7 +13,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub world: Vec<PathBuf>,
     /// Override a setting of every world measured, `KEY=VALUE` (repeatable, as `swarmlens sim --set`;
-    /// e.g. `task.shield_range=1.01` to time the safety shield).
+    /// e.g. `dynamics.filter.shield.range=1.01` to time the safety shield).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Steps per environment.

@@ -16,7 +16,7 @@ pub struct SimArgs {
     /// The world file.
     #[arg(long)]
     pub world: PathBuf,
-    /// Override a world setting, `KEY=VALUE` (repeatable): `task.shield_range=1.01`,
+    /// Override a world setting, `KEY=VALUE` (repeatable): `dynamics.filter.shield.range=1.01`,
     /// `population.0.count=20` ([`World::load_with`]).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,

@@ -38,12 +38,9 @@ impl std::str::FromStr for Activation {
             "leaky_relu" => Ok(Activation::LeakyRelu),
             "tanh" => Ok(Activation::Tanh),
             "none" => Ok(Activation::None),
-            o => Err(Error::input(
-                "activation",
-                "command line",
-                "activation",
-                format!("unknown activation {o:?} (relu, leaky_relu, tanh, none)"),
-            )),
+            o => Err(Error::Invalid(format!(
+                "unknown activation {o:?} (relu, leaky_relu, tanh, none)"
+            ))),
         }
     }
 }

@@ -4,7 +4,7 @@
 //! the later layers run in the batched forward pass (for the pursuit actor, 54 inputs and three hidden
 //! layers of 64, that is 29% of the arithmetic saved).
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::policy::{Activation, Mlp};
 use candle_core::Tensor;
 use std::collections::HashMap;
@@ -25,22 +25,16 @@ impl SplitMlp {
         if mlp.layers.len() < 2 {
             return Ok(None);
         }
-        let ce = |e: candle_core::Error| Error::Invalid(format!("tensor error: {e}"));
         let (w, b) = &mlp.layers[0];
-        let (hidden, inputs) = w.as_tensor().dims2().map_err(ce)?;
-        let wv: Vec<f32> = w
-            .as_tensor()
-            .flatten_all()
-            .map_err(ce)?
-            .to_vec1()
-            .map_err(ce)?;
+        let (hidden, inputs) = w.as_tensor().dims2()?;
+        let wv: Vec<f32> = w.as_tensor().flatten_all()?.to_vec1()?;
         let mut columns = vec![0.0; hidden * inputs];
         for o in 0..hidden {
             for j in 0..inputs {
                 columns[j * hidden + o] = wv[o * inputs + j];
             }
         }
-        let bias: Vec<f32> = b.as_tensor().to_vec1().map_err(ce)?;
+        let bias: Vec<f32> = b.as_tensor().to_vec1()?;
         let mut tensors: HashMap<String, Tensor> = HashMap::new();
         for (k, (w, b)) in mlp.layers[1..].iter().enumerate() {
             tensors.insert(format!("{}.weight", 2 * k), w.as_tensor().clone());
