@@ -6,12 +6,16 @@
 //!   module's ghost probes see the same thing.
 //! - [`Neighbours`]: every agent's neighbours within a radius at once, from a cell grid (`O(N)` at fixed
 //!   density), sorted by index; what the rule-based baselines and the safety shield's pair loop use.
+//! - [`BucketGrid`]: fixed points (a shape's cell centres) in square buckets, for the nearest cell and the
+//!   cells under a disc.
 //!
 //! It sits above `world` (for [`Arena`](crate::world::Arena)'s metric) and below `task`, the action
 //! filters and the baselines.
 
+mod buckets;
 mod neighbours;
 mod view;
 
+pub use buckets::BucketGrid;
 pub use neighbours::{Nb, Neighbours};
 pub use view::{Neighbour, Observer, View};

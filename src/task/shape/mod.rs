@@ -21,7 +21,7 @@
 //!
 //! Files: `bitmap.rs` and `polygon.rs` load the two sources, `raster.rs` decides which grid cells a polygon
 //! covers, `placement.rs` places a shape for an episode, `placed.rs` answers the queries through the
-//! bucket grid of `bucket_grid.rs`, and `outline.rs` traces the boundary of a placed shape's cells.
+//! bucket grid of [`crate::spatial::BucketGrid`], and `outline.rs` traces the boundary of a placed shape's cells.
 //!
 //! # Polygon file format
 //!
@@ -34,7 +34,6 @@
 //! ```
 
 mod bitmap;
-mod bucket_grid;
 mod outline;
 mod placed;
 mod placement;

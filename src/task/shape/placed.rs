@@ -1,8 +1,8 @@
 //! A placed shape and its per-step queries (nearest cell, inside, cells within a radius), answered through
 //! a [`BucketGrid`] without allocating.
 
-use super::bucket_grid::BucketGrid;
 use super::ShapePlacement;
+use crate::spatial::BucketGrid;
 
 /// A shape placed in the arena, with a uniform bucket grid over its cells for fast queries.
 #[derive(Debug, Clone)]

@@ -1,15 +1,30 @@
-//! The bucket grid of a placed shape: its cells sorted into square buckets, for queries that look at the
-//! buckets near a point only.
+//! A bucket grid over fixed points (a placed shape's cell centres): the points sorted into square buckets,
+//! for queries that look at the buckets near a point only (the nearest cell, the cells under a disc).
 
-use super::bounds;
+/// The bounding box of `points`.
+fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
 
-/// Cells sorted into square buckets (compressed rows: `start[b]..start[b + 1]` indexes `items`).
+/// Points sorted into square buckets (compressed rows: `start[b]..start[b + 1]` indexes `items`).
 #[derive(Debug, Clone)]
-pub(super) struct BucketGrid {
-    pub(super) origin: [f64; 2],
-    pub(super) size: f64,
-    pub(super) nx: usize,
-    pub(super) ny: usize,
+pub struct BucketGrid {
+    /// The lower left corner of bucket (0, 0).
+    pub origin: [f64; 2],
+    /// The side of a bucket.
+    pub size: f64,
+    /// Buckets along x.
+    pub nx: usize,
+    /// Buckets along y.
+    pub ny: usize,
     start: Vec<u32>,
     items: Vec<u32>,
 }
@@ -17,7 +32,7 @@ pub(super) struct BucketGrid {
 impl BucketGrid {
     /// The cells' buckets: square buckets of side `l_cell` (doubled until there are at most about four
     /// per cell) over the cells' bounding box.
-    pub(super) fn new(cells: &[[f64; 2]], l_cell: f64) -> BucketGrid {
+    pub fn new(cells: &[[f64; 2]], l_cell: f64) -> BucketGrid {
         let (lo, hi) = bounds(cells);
         if cells.is_empty() || !lo.iter().chain(&hi).all(|v| v.is_finite()) {
             // One bucket holding every cell (only for shapes that no loader makes).
@@ -80,7 +95,7 @@ impl BucketGrid {
     }
 
     /// Bucket coordinates of `p`, clamped into the grid.
-    pub(super) fn bucket_of(&self, p: [f64; 2]) -> (usize, usize) {
+    pub fn bucket_of(&self, p: [f64; 2]) -> (usize, usize) {
         let f = |v: f64, o: f64, n: usize| {
             let b = ((v - o) / self.size).floor();
             if b.is_nan() || b < 0.0 {
@@ -96,7 +111,7 @@ impl BucketGrid {
     }
 
     /// The cells of bucket `(bx, by)`.
-    pub(super) fn bucket(&self, bx: usize, by: usize) -> &[u32] {
+    pub fn bucket(&self, bx: usize, by: usize) -> &[u32] {
         let b = by * self.nx + bx;
         &self.items[self.start[b] as usize..self.start[b + 1] as usize]
     }
