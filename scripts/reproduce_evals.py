@@ -5,8 +5,8 @@ binary and compare its metric values (`final`, `mean_over_steps`, `derived`: mea
 Usage: scripts/reproduce_evals.py [--bin target/release/swarmlens] [--jobs 2] [PATTERN]
 
 A summary records the model, world, episodes, seed, steps, controller, `--set` overrides and
-`--without-team`, but not a `--controller-config` file: an evaluation whose controller takes one (a
-mean-shift or CAPT file named in its file name or its study's README) is re-run with the defaults, and
+`--without-team`, but not a `--controller-config` file: the configs of the shipped evaluations are known by
+their file names (CONFIGS); any other evaluation whose controller takes one is re-run with the defaults and
 reported as `config?` when it differs instead of as a failure. Old `--set` spellings are translated to the
 modifier lists' form. Prints one line per file and a count; exit status 1 when a reproducible one differs.
 """
@@ -17,6 +17,19 @@ OLD_SETS = {
     "task.shield_range=0": "dynamics.filter.shield=off",
     "task.centroid_obs=true": "task.observe_extra=voronoi_centroid",
 }
+
+
+# file-name endings -> the `--controller-config` the evaluation was run with (scripts/evaluate_models.sh and
+# the studies' READMEs)
+CONFIGS = [
+    ("_dcapt_area101.json", "models/assembly/dcapt/dcapt_area101.toml"),
+    ("_dcapt.json", "models/assembly/dcapt/dcapt.toml"),
+    ("_meanshift_spaced.json", "models/assembly/meanshift_spaced.toml"),
+    ("_lloyd_rule_shield.json", "models/assembly/lloyd/meanshift_lloyd_shield.toml"),
+    ("_lloyd_rule.json", "models/assembly/lloyd/meanshift_lloyd_shield.toml"),
+    ("_capt_area101.json", "models/assembly/lloyd/capt_area101.toml"),
+    ("_capt_area.json", "models/assembly/lloyd/capt_area.toml"),
+]
 
 
 def translate(s):
@@ -40,9 +53,8 @@ def numbers(d):
 
 def run(path, binary):
     d = json.load(open(path))
-    needs_config = d.get("controller", "").split("=")[-1] in ("meanshift", "capt") and any(
-        t in os.path.basename(path) for t in ("spaced", "lloyd", "site", "dcapt", "area", "tuned", "rule")
-    ) or "dcapt" in path or "rule_shield" in path or "site" in path
+    config = next((c for end, c in CONFIGS if path.endswith(end)), None)
+    needs_config = config is None and d.get("controller", "").split("=")[-1] in ("meanshift", "capt")
     with tempfile.TemporaryDirectory() as out:
         cmd = [binary, "eval", "--world", d["world"], "--episodes", str(d["episodes"]), "--seed", str(d["seed"]),
                "--controller", d["controller"], "--out", out]
@@ -50,6 +62,8 @@ def run(path, binary):
             cmd += ["--model", d["model"]]
         if d.get("steps") is not None:
             cmd += ["--steps", str(d["steps"])]
+        if config:
+            cmd += ["--controller-config", config]
         if d.get("without_team"):
             cmd += ["--without-team", d["without_team"]]
         for s in d.get("set") or []:
@@ -76,7 +90,7 @@ def main():
         else:
             pattern, args = args[0], args[1:]
     os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-    files = sorted(f for f in glob.glob("models/**/eval/*.json", recursive=True) if pattern in f)
+    files = sorted(f for f in glob.glob("models/**/eval/**/*.json", recursive=True) if pattern in f)
     counts = {}
     with ThreadPoolExecutor(jobs) as pool:
         for path, verdict, note in pool.map(lambda f: run(f, binary), files):

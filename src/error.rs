@@ -68,13 +68,13 @@ impl Error {
         key: impl Into<String>,
         message: impl Into<String>,
     ) -> Self {
-        Error::Parse {
-            file: file.as_ref().display().to_string(),
-            line: None,
-            context: context.into(),
-            key: key.into(),
-            message: message.into(),
-        }
+        Self::parse(
+            file.as_ref(),
+            None,
+            context.into(),
+            key.into(),
+            message.into(),
+        )
     }
 
     /// Bad input in `file` at `line` (1-based), at `context`, in `key`.
@@ -85,12 +85,28 @@ impl Error {
         key: impl Into<String>,
         message: impl Into<String>,
     ) -> Self {
+        Self::parse(
+            file.as_ref(),
+            Some(line),
+            context.into(),
+            key.into(),
+            message.into(),
+        )
+    }
+
+    fn parse(
+        file: &Path,
+        line: Option<usize>,
+        context: String,
+        key: String,
+        message: String,
+    ) -> Self {
         Error::Parse {
-            file: file.as_ref().display().to_string(),
-            line: Some(line),
-            context: context.into(),
-            key: key.into(),
-            message: message.into(),
+            file: file.display().to_string(),
+            line,
+            context,
+            key,
+            message,
         }
     }
 

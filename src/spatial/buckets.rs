@@ -1,8 +1,8 @@
 //! A bucket grid over fixed points (a placed shape's cell centres): the points sorted into square buckets,
 //! for queries that look at the buckets near a point only (the nearest cell, the cells under a disc).
 
-/// The bounding box of `points`.
-fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+/// The bounding box of `points` (lowest and highest coordinates; infinite when there are none).
+pub fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
     for p in points {

@@ -16,6 +16,6 @@ mod buckets;
 mod neighbours;
 mod view;
 
-pub use buckets::BucketGrid;
+pub use buckets::{bounds, BucketGrid};
 pub use neighbours::{Nb, Neighbours};
 pub use view::{Neighbour, Observer, View};

@@ -208,17 +208,23 @@ impl Env {
             a.update_occupancy(self.sim.positions());
         }
         if !self.terms.is_empty() {
-            let view = live_view(&self.sim, &self.teams);
-            let mut ctx = TermContext {
-                task: &self.task,
-                view: &view,
-                members: &self.members,
-                traces: &self.traces,
-                scratch: &mut self.scratch.asm,
-            };
-            for t in &mut self.terms {
-                t.on_state(&mut ctx);
-            }
+            self.each_term(|t, ctx, _| t.on_state(ctx));
+        }
+    }
+
+    /// Call `f` on every reward term in list order, with the context of the current state and the
+    /// rewards of the step.
+    fn each_term(&mut self, mut f: impl FnMut(&mut dyn RewardTerm, &mut TermContext, &mut [f64])) {
+        let view = live_view(&self.sim, &self.teams);
+        let mut ctx = TermContext {
+            task: &self.task,
+            view: &view,
+            members: &self.members,
+            traces: &self.traces,
+            scratch: &mut self.scratch.asm,
+        };
+        for t in &mut self.terms {
+            f(t.as_mut(), &mut ctx, &mut self.rewards);
         }
     }
 

@@ -4,7 +4,7 @@
 use super::{live_view, Env};
 use crate::dynamics::FilterContext;
 use crate::error::{Error, Result};
-use crate::task::reward::{FilterTrace, TermContext};
+use crate::task::reward::FilterTrace;
 use crate::task::{StepInfo, Task};
 
 impl Env {
@@ -75,16 +75,7 @@ impl Env {
             }
             Task::Free => {}
         }
-        let mut ctx = TermContext {
-            task: &self.task,
-            view: &view,
-            members: &self.members,
-            traces: &self.traces,
-            scratch: &mut self.scratch.asm,
-        };
-        for t in &mut self.terms {
-            t.fold(&mut ctx, &mut self.rewards);
-        }
+        self.each_term(|t, ctx, rewards| t.fold(ctx, rewards));
         let rewards = self
             .members
             .iter()

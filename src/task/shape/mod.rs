@@ -35,6 +35,8 @@
 
 mod bitmap;
 mod outline;
+
+use crate::spatial::bounds;
 mod placed;
 mod placement;
 mod polygon;
@@ -143,17 +145,4 @@ pub(super) fn file_stem(path: &Path) -> String {
     path.file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "shape".to_string())
-}
-
-/// Bounding box of points (`lo`, `hi`).
-pub(super) fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    for p in points {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    (lo, hi)
 }
