@@ -21,6 +21,7 @@ pub mod error;
 pub mod eval;
 pub mod explain;
 pub mod io;
+pub mod log;
 pub mod plot;
 pub mod policy;
 pub mod registry;
