@@ -30,6 +30,7 @@ pub mod sim;
 pub mod spatial;
 pub mod stats;
 pub mod study;
+pub mod sysid;
 pub mod task;
 pub mod testbed;
 pub mod train;

@@ -21,7 +21,7 @@
 //!   bit for bit.
 //!
 //! Every entry takes `team = "..."` to act on that team's robots only (default: every robot). Delay,
-//! gain, lag and noise act on every drive, force drives included; saturation needs differential-drive
+//! gain, bias, lag and noise act on every drive, force drives included; saturation needs differential-drive
 //! geometry. With no entries the commands reach the drives untouched.
 
 use super::{ActuatorSpec, SaturationMode};
@@ -151,8 +151,16 @@ pub struct Noise {
     rng: ChaCha8Rng,
 }
 
-/// The actuator of an entry already checked against the world (`team` its team's index).
-pub(super) fn build(spec: &ActuatorSpec, team: Option<usize>) -> Box<dyn Actuator> {
+/// `kind = "bias"`.
+#[derive(Debug, Clone)]
+pub struct Bias {
+    offset: Vec<f64>,
+    team: Option<usize>,
+}
+
+/// The actuator of an entry already checked against the world (`team` its team's index; see
+/// [`super::DynamicsSpec::build_actuators`], which checks them).
+pub fn build(spec: &ActuatorSpec, team: Option<usize>) -> Box<dyn Actuator> {
     match spec {
         ActuatorSpec::Delay(d) => Box::new(Delay {
             steps: d.steps,
@@ -180,6 +188,10 @@ pub(super) fn build(spec: &ActuatorSpec, team: Option<usize>) -> Box<dyn Actuato
             std: n.std.clone(),
             team,
             rng: ChaCha8Rng::seed_from_u64(0),
+        }),
+        ActuatorSpec::Bias(b) => Box::new(Bias {
+            offset: b.offset.clone(),
+            team,
         }),
     }
 }
@@ -284,6 +296,21 @@ impl Actuator for Noise {
             for (x, s) in c.iter_mut().zip(&self.std) {
                 let g: f64 = self.rng.sample(rand_distr::StandardNormal);
                 *x += s * g;
+            }
+        }
+    }
+}
+
+impl Actuator for Bias {
+    fn kind(&self) -> &'static str {
+        "bias"
+    }
+    fn apply(&mut self, ctx: &ActuatorContext, commands: &mut [[f64; 3]]) {
+        for (i, c) in commands.iter_mut().enumerate() {
+            if self.team.is_none_or(|t| ctx.agents[i].team == t) {
+                for (x, b) in c.iter_mut().zip(&self.offset) {
+                    *x += b;
+                }
             }
         }
     }

@@ -22,7 +22,7 @@
 //! team of every agent, and a length scale, the task's spacing, that the environment hands it.
 //!
 //! A second list, `[[dynamics.actuator]]`, models the motor controllers between a drive's command and the
-//! motion (delay, gain, lag, wheel saturation, noise: [`actuator`]); it acts after the filters and the
+//! motion (delay, gain, lag, wheel saturation, noise, bias: [`actuator`]); it acts after the filters and the
 //! robots' action maps, on the commands in each drive's action units. [`Actuator`] is its hook trait.
 //! ```toml
 //! [[dynamics.actuator]]
@@ -74,6 +74,8 @@ pub enum ActuatorSpec {
     Saturation(SaturationSpec),
     /// Gaussian noise per channel.
     Noise(NoiseSpec),
+    /// A constant offset per channel.
+    Bias(BiasSpec),
 }
 
 /// `kind = "delay"`.
@@ -160,6 +162,17 @@ pub struct NoiseSpec {
     pub team: Option<String>,
 }
 
+/// `kind = "bias"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BiasSpec {
+    /// The offset per action channel, in action units, finite.
+    pub offset: Vec<f64>,
+    /// The team it acts on (default: every robot).
+    #[serde(default)]
+    pub team: Option<String>,
+}
+
 impl ActuatorSpec {
     /// The entry's `kind`.
     pub fn kind(&self) -> &'static str {
@@ -169,6 +182,7 @@ impl ActuatorSpec {
             ActuatorSpec::Lag(_) => "lag",
             ActuatorSpec::Saturation(_) => "saturation",
             ActuatorSpec::Noise(_) => "noise",
+            ActuatorSpec::Bias(_) => "bias",
         }
     }
     /// The team the entry names, if any.
@@ -179,6 +193,7 @@ impl ActuatorSpec {
             ActuatorSpec::Lag(l) => l.team.as_deref(),
             ActuatorSpec::Saturation(s) => s.team.as_deref(),
             ActuatorSpec::Noise(n) => n.team.as_deref(),
+            ActuatorSpec::Bias(b) => b.team.as_deref(),
         }
     }
 }
@@ -356,6 +371,7 @@ impl DynamicsSpec {
                 }
             }
             ActuatorSpec::Noise(n) => channels("std", &n.std, true)?,
+            ActuatorSpec::Bias(b) => channels("offset", &b.offset, false)?,
         }
         Ok(())
     }
@@ -390,6 +406,7 @@ impl DynamicsSpec {
             let per_channel = match a {
                 ActuatorSpec::Gain(g) => Some(("gain", g.gain.len())),
                 ActuatorSpec::Noise(n) => Some(("std", n.std.len())),
+                ActuatorSpec::Bias(b) => Some(("offset", b.offset.len())),
                 _ => None,
             };
             if let Some((key, len)) = per_channel {

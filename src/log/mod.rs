@@ -16,7 +16,10 @@
 
 use std::path::PathBuf;
 
+mod record;
+
 pub use crate::sim::wrap_angle;
+pub use record::Recorder;
 
 /// A gap is reported when two samples of a track are more than this many median sample periods apart.
 pub const GAP_FACTOR: f64 = 5.0;

@@ -250,6 +250,17 @@ impl Robot {
         }
     }
 
+    /// What one action unit of each channel of a velocity drive is in physical units: `[max_speed,
+    /// max_turn_rate, 0]` (m/s, rad/s) for `unicycle_velocity`, `[max_speed, max_speed,
+    /// max_turn_rate]` for `holonomic_velocity`; `None` for the force drives, whose commands are forces.
+    pub fn command_scale(&self) -> Option<[f64; 3]> {
+        match self.drive {
+            Drive::UnicycleVelocity => Some([self.max_speed, self.max_turn_rate, 0.0]),
+            Drive::HolonomicVelocity => Some([self.max_speed, self.max_speed, self.max_turn_rate]),
+            Drive::Holonomic | Drive::Unicycle => None,
+        }
+    }
+
     /// The drive's command (its action units, one value per channel, the rest 0) for the controller's
     /// `action` (the layout of [`Self::policy_drive`]) of a robot with `heading` moving at `velocity`,
     /// for a step of `dt` s: the action itself, or its [`ActionMap`].

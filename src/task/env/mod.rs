@@ -46,6 +46,8 @@ pub struct Env {
     direct: bool,
     /// The drives' commands of the last step when not `direct`.
     commands: Vec<[f64; 3]>,
+    /// The same before the actuators (what a robot was told; a log's command columns).
+    requested: Vec<[f64; 3]>,
     /// The `[[dynamics.actuator]]` list, applied in order to the commands before every step.
     actuators: Vec<Box<dyn Actuator>>,
     /// The `[[task.reward]]` list, folded in order after the paper's reward.
@@ -203,6 +205,7 @@ impl Env {
             spin: vec![0.0; n],
             direct,
             commands: vec![[0.0; 3]; n],
+            requested: vec![[0.0; 3]; n],
             actuators,
             traced,
             traces: Vec::new(),
@@ -225,6 +228,7 @@ impl Env {
         self.actions.fill([0.0; 2]);
         self.spin.fill(0.0);
         self.commands.fill([0.0; 3]);
+        self.requested.fill([0.0; 3]);
         for (k, a) in self.actuators.iter_mut().enumerate() {
             a.reset(self.sim.agents(), seed, k);
         }
@@ -344,6 +348,39 @@ impl Env {
     /// they were: no action map, no actuator and no three-channel drive).
     pub fn commands(&self) -> Option<&[[f64; 3]]> {
         (!self.direct).then_some(&self.commands[..])
+    }
+    /// Agent `i`'s drive command of the last step before the actuators, in the drive's action units:
+    /// what the robot was told, after its action map (zeros before the first step).
+    pub fn requested_command(&self, i: usize) -> [f64; 3] {
+        if self.direct {
+            let a = self.actions[i];
+            [a[0], a[1], 0.0]
+        } else {
+            self.requested[i]
+        }
+    }
+    /// The command columns a log of this world has: velocity commands when every robot has the same
+    /// velocity drive, none otherwise (a force drive's commands are forces).
+    pub fn log_commands(&self) -> crate::log::Commands {
+        use crate::log::Commands;
+        use crate::robot::Drive;
+        let drives: Vec<Drive> = self.sim.agents().iter().map(|a| a.robot.drive).collect();
+        if drives.iter().all(|&d| d == Drive::UnicycleVelocity) {
+            Commands::Unicycle
+        } else if drives.iter().all(|&d| d == Drive::HolonomicVelocity) {
+            Commands::Holonomic
+        } else {
+            Commands::None
+        }
+    }
+    /// Agent `i`'s [`Self::requested_command`] in physical units (m/s, rad/s) for a velocity drive; zeros
+    /// for a force drive.
+    pub fn requested_velocity(&self, i: usize) -> [f64; 3] {
+        let c = self.requested_command(i);
+        match self.sim.agents()[i].robot.command_scale() {
+            Some(s) => [c[0] * s[0], c[1] * s[1], c[2] * s[2]],
+            None => [0.0; 3],
+        }
     }
     /// Team of every agent.
     pub fn agent_teams(&self) -> &[usize] {

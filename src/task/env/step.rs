@@ -73,6 +73,7 @@ impl Env {
                     .robot
                     .command([a[0], a[1], self.spin[i]], hs[i], vs[i], dt);
             }
+            self.requested.copy_from_slice(&self.commands);
             let ctx = ActuatorContext { dt, agents };
             for act in &mut self.actuators {
                 act.apply(&ctx, &mut self.commands);

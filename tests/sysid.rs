@@ -1,0 +1,189 @@
+//! Replay and system identification on logs of simulated robots with planted actuator models: what a
+//! roboticist relies on before trusting a fit of their own robots.
+
+use swarmlens::control;
+use swarmlens::log::{Recorder, Trajectory};
+use swarmlens::registry::{self, ControllerSpec};
+use swarmlens::robot::RobotSpec;
+use swarmlens::sysid::{self, FitOptions, Params, Replay, ReplayOptions};
+use swarmlens::task::Env;
+use swarmlens::world::World;
+
+const DATA: &str = "tests/data/sysid";
+
+/// A log of `steps` steps of `world` (with `sets`) under random commands, recorded as `sim` records it.
+fn record(world: &str, sets: &[&str], steps: usize) -> Trajectory {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let w = World::load_with(format!("{DATA}/{world}"), &sets).unwrap();
+    let seed = w.spec.seed;
+    let mut env = Env::new(&w, seed).unwrap();
+    let spec = ControllerSpec::parse("random").unwrap();
+    let mut ctls = registry::build(&spec, &env, seed, None, None).unwrap();
+    let n = env.sim().len();
+    let dt = env.sim().physics().dt;
+    let mut rec = Recorder::new(
+        (0..n).map(|i| format!("r{i}")).collect(),
+        env.log_commands(),
+    );
+    let mut actions = vec![Vec::new(); env.team_names().len()];
+    for s in 0..=steps {
+        let sim = env.sim();
+        let poses: Vec<[f64; 3]> = sim
+            .positions()
+            .iter()
+            .zip(sim.headings())
+            .map(|(p, th)| [p[0], p[1], *th])
+            .collect();
+        rec.poses(s as f64 * dt, poses);
+        if s == steps {
+            break;
+        }
+        control::act_all(&mut ctls, &mut env, &mut actions).unwrap();
+        let refs: Vec<&[f32]> = actions.iter().map(|v| v.as_slice()).collect();
+        env.step(&refs).unwrap();
+        for i in 0..n {
+            rec.command(i, env.requested_velocity(i));
+        }
+    }
+    rec.finish(world)
+}
+
+fn create() -> (String, swarmlens::robot::Robot) {
+    let spec = RobotSpec::from_urdf_file("robots/create.urdf").unwrap();
+    let robot = spec.resolve("create").unwrap();
+    (spec.name, robot)
+}
+
+fn within(what: &str, got: f64, want: f64, rel: f64) {
+    assert!(
+        (got - want).abs() <= rel * want.abs(),
+        "{what}: fitted {got}, planted {want} (more than {}% off)",
+        rel * 100.0
+    );
+}
+
+#[test]
+fn replay_with_the_planted_actuator_model_reproduces_the_simulated_log() {
+    let log = record("planted.toml", &["dynamics.actuator.noise=off"], 2000);
+    let (name, robot) = create();
+    let replay = Replay::new(&log, &name, robot, None).unwrap();
+    assert!(
+        (replay.h - 0.05).abs() < 1e-12,
+        "the log's step: {}",
+        replay.h
+    );
+    let planted = Params {
+        delay_s: 0.15,
+        gain: [0.6, 0.7, 1.0],
+        bias: [0.0, 0.02 * 3.8461538461538463, 0.0],
+        lag_tau_s: 0.2,
+        ..Params::NOMINAL
+    };
+    let opts = ReplayOptions {
+        horizons: vec![1.0, 5.0, 30.0],
+        ..ReplayOptions::default()
+    };
+    let exact = replay.report(&planted, &opts).unwrap();
+    let nominal = replay.report(&Params::NOMINAL, &opts).unwrap();
+    for (e, n) in exact.horizons.iter().zip(&nominal.horizons) {
+        assert!(e.windows > 30, "{} windows at {} s", e.windows, e.seconds);
+        // the simulation keeps positions in single precision (robots within 11 m of the origin)
+        assert!(
+            e.p90_position_error_m < 1e-4 && e.median_heading_error_rad < 1e-6,
+            "{} s: error {} m, heading {} rad with the planted model",
+            e.seconds,
+            e.p90_position_error_m,
+            e.median_heading_error_rad
+        );
+        assert!(
+            n.median_position_error_m > 100.0 * e.p90_position_error_m.max(1e-6),
+            "{} s: the nominal model's error {} m is not far above the planted one's",
+            e.seconds,
+            n.median_position_error_m
+        );
+    }
+}
+
+#[test]
+fn sysid_recovers_planted_delay_gains_bias_lag_and_noise() {
+    let log = record("planted.toml", &[], 12000);
+    let (name, robot) = create();
+    let replay = Replay::new(&log, &name, robot, None).unwrap();
+    let opts = FitOptions {
+        replay: ReplayOptions {
+            horizons: vec![1.0, 5.0],
+            ..ReplayOptions::default()
+        },
+        ..FitOptions::default()
+    };
+    let fit = sysid::fit(&replay, &opts, |_| ()).unwrap();
+    let p = fit.params;
+    assert_eq!(fit.chosen, "delay+gain+lag+bias", "{fit:#?}");
+    assert!(
+        (p.delay_s - 0.15).abs() <= replay.h + 1e-9,
+        "delay {} s, planted 0.15 s",
+        p.delay_s
+    );
+    within("gain v", p.gain[0], 0.6, 0.05);
+    within("gain omega", p.gain[1], 0.7, 0.05);
+    within(
+        "bias omega (rad/s)",
+        p.bias[1],
+        0.02 * 3.8461538461538463,
+        0.05,
+    );
+    within("lag tau (s)", p.lag_tau_s, 0.2, 0.05);
+    within("noise v (m/s)", p.noise_std[0], 0.02 * 0.5, 0.05);
+    within(
+        "noise omega (rad/s)",
+        p.noise_std[1],
+        0.03 * 3.8461538461538463,
+        0.05,
+    );
+    assert!(
+        p.bias[0].abs() < 0.01,
+        "no speed bias is fitted: {}",
+        p.bias[0]
+    );
+}
+
+#[test]
+fn sysid_finds_planted_zeros_where_only_gains_were_planted() {
+    let log = record("planted_zeros.toml", &[], 6000);
+    let (name, robot) = create();
+    let replay = Replay::new(&log, &name, robot, None).unwrap();
+    let opts = FitOptions {
+        replay: ReplayOptions {
+            horizons: vec![1.0, 5.0],
+            ..ReplayOptions::default()
+        },
+        ..FitOptions::default()
+    };
+    let fit = sysid::fit(&replay, &opts, |_| ()).unwrap();
+    let p = fit.params;
+    assert!(
+        p.delay_s.abs() < 1e-12,
+        "delay {} s, planted none",
+        p.delay_s
+    );
+    assert!(p.lag_tau_s < 0.01, "lag {} s, planted none", p.lag_tau_s);
+    assert!(
+        p.bias[1].abs() < 0.01,
+        "bias {} rad/s, planted none",
+        p.bias[1]
+    );
+    within("gain v", p.gain[0], 0.8, 0.05);
+    within("gain omega", p.gain[1], 0.9, 0.05);
+    assert!(
+        p.noise_std[0] < 0.01 && p.noise_std[1] < 0.01,
+        "noise {:?}, planted none",
+        p.noise_std
+    );
+    // the fitted model's entries put into the world's step reproduce the planted ones
+    let lines = p.world_lines(&replay.robot, 0.05).unwrap();
+    assert!(lines.contains("kind = \"gain\""), "{lines}");
+    assert!(
+        !lines.contains("delay") && !lines.contains("lag"),
+        "{lines}"
+    );
+}
