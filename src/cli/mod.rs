@@ -9,6 +9,7 @@ pub mod check;
 pub mod eval;
 pub mod explain;
 pub mod export;
+pub mod log;
 pub mod migrate;
 pub mod models;
 pub mod sim;
@@ -106,6 +107,9 @@ pub enum Command {
     /// running it there: counts per rule and seed, and a verdict (exit code 0 for pass or warn, 1 for
     /// reject).
     Check(check::CheckArgs),
+    /// Read a trajectory log of real robots (canonical CSV, MRCLAM, OptiTrack Motive CSV, ROS 2 bag in
+    /// MCAP): a summary per robot, its issues on stderr, and the canonical CSV with `--out`.
+    Log(log::LogArgs),
 }
 
 /// The command line's parser: [`Cli`] with negative numbers taken as values by every option that takes
@@ -181,6 +185,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Migrate(a) => migrate::run(&a),
         Command::Models(a) => models::run(&a),
         Command::Export(a) => export::run(&a),
+        Command::Log(a) => log::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Explain(a) => explain::run(&a),
         Command::Curve { log, out } => {
