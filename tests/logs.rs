@@ -100,7 +100,7 @@ fn canonical_csv_round_trips_bit_for_bit() {
                         s(
                             1.0e9 + 0.2,
                             1.0 / 3.0,
-                            -3.141592653589793 + 1e-15,
+                            -std::f64::consts::PI + 1e-15,
                             cmd([5e-324, 1e300, 2.0f64.sqrt()]),
                         ),
                         s(
@@ -411,4 +411,33 @@ fn cli_summarises_reports_and_writes_canonical_csv() {
     let written = log::read_csv(&out_csv).unwrap();
     let read = log::load(&input, &LoadOptions::default()).unwrap();
     assert_eq!(written.tracks, read.tracks);
+}
+
+#[test]
+fn optitrack_without_length_units_or_with_euler_rotations_is_refused() {
+    let text = std::fs::read_to_string(data("optitrack_mm.csv")).unwrap();
+    let opts = LoadOptions::default();
+    let p = Path::new("take.csv");
+    let no_units = text.replace(",Length Units,Millimeters", "");
+    let e = log::optitrack::parse_optitrack(p, &no_units, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("take.csv:1") && e.contains("Length Units"),
+        "{e}"
+    );
+    let mm = LoadOptions {
+        units: Some(LengthUnit::Millimeters),
+        ..LoadOptions::default()
+    };
+    let t = log::optitrack::parse_optitrack(p, &no_units, &mm).unwrap();
+    assert!(close(track(&t, "rover").samples[1].x, 0.01, 1e-9));
+    let euler = text.replace("Rotation Type,Quaternion", "Rotation Type,XYZ");
+    let e = log::optitrack::parse_optitrack(p, &euler, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("Rotation Type") && e.contains("Quaternion"),
+        "{e}"
+    );
 }

@@ -145,8 +145,8 @@ fn writable_id(id: &str) -> bool {
     !id.is_empty() && id.trim() == id && !id.contains([',', '\n', '\r'])
 }
 
-/// Write `traj` as canonical CSV: a comment naming the format and one per reported issue, the header, then
-/// every track's samples in order. Fails (`InvalidData`) on a robot id that a cell cannot hold (empty, with
+/// Write `traj` as canonical CSV: a comment naming the format, the source's file name and one comment per
+/// reported issue, the header, then every track's samples in order. Fails (`InvalidData`) on a robot id that a cell cannot hold (empty, with
 /// a comma, a line break or surrounding spaces).
 pub fn write_csv(traj: &Trajectory, w: &mut dyn Write) -> std::io::Result<()> {
     if let Some(t) = traj.tracks.iter().find(|t| !writable_id(&t.id)) {
@@ -159,6 +159,13 @@ pub fn write_csv(traj: &Trajectory, w: &mut dyn Write) -> std::io::Result<()> {
         w,
         "# swarmlens trajectory log: t s, x y m, theta rad; the command in force at t"
     )?;
+    if !traj.issues.is_empty() {
+        let from = super::file_name(&traj.source).replace(['\n', '\r'], " ");
+        writeln!(
+            w,
+            "# read from {from}, which reported (lines of that file):"
+        )?;
+    }
     for issue in &traj.issues {
         writeln!(w, "# {}", issue.to_string().replace(['\n', '\r'], " "))?;
     }

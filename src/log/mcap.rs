@@ -5,7 +5,8 @@
 //! `robot1`); a topic with one segment (`/pose`) to a robot named after the file. Each robot has at most
 //! one pose topic and one command topic: [`LoadOptions::pose_topics`] and [`LoadOptions::cmd_topics`]
 //! choose them where a bag has more (an `Odometry`'s twist is never read as a command). Times are the
-//! header stamps of stamped messages and the log time of a `Twist`. The heading is the yaw of the
+//! header stamps of stamped messages (their log times where a topic's stamps are zero, never set by its
+//! publisher; reported) and the log time of a `Twist`. The heading is the yaw of the
 //! orientation quaternion (about +z). Units follow ROS REP 103 (m, rad, m/s, rad/s), reported as an issue.
 //!
 //! Commands are `Twist.linear.x` and `Twist.angular.z`, a unicycle's `v, omega`; if any command in the
@@ -100,6 +101,27 @@ fn stamp_seconds(t: &Time) -> f64 {
     f64::from(t.sec) + f64::from(t.nanosec) * 1e-9
 }
 
+/// A stamped message's time: its header stamp, or its log time where the stamp was never set (zero),
+/// which is reported once per topic.
+fn stamped_time(
+    stamp: &Time,
+    log_time: u64,
+    topic: &str,
+    unstamped: &mut Vec<String>,
+    tracks: &mut Tracks,
+) -> f64 {
+    if stamp.sec != 0 || stamp.nanosec != 0 {
+        return stamp_seconds(stamp);
+    }
+    if !unstamped.iter().any(|t| t == topic) {
+        unstamped.push(topic.to_string());
+        tracks.note(format!(
+            "ROS 2: {topic} has zero header stamps; their log times used instead"
+        ));
+    }
+    ns_seconds(log_time)
+}
+
 fn ns_seconds(ns: u64) -> f64 {
     (ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9
 }
@@ -135,6 +157,7 @@ pub fn read_mcap(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<Trajector
     let mut chosen: HashMap<(String, bool), String> = HashMap::new();
     let mut cmds: HashMap<String, Vec<Command>> = HashMap::new();
     let mut seen_topics: Vec<String> = Vec::new();
+    let mut unstamped: Vec<String> = Vec::new();
     for (i, msg) in stream.enumerate() {
         let record = i + 1;
         let msg = msg.map_err(|e| {
@@ -217,7 +240,13 @@ pub fn read_mcap(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<Trajector
                     let m: PoseStamped = cdr::deserialize(&msg.data).map_err(bad)?;
                     (m.header, m.pose)
                 };
-                let t = stamp_seconds(&header.stamp);
+                let t = stamped_time(
+                    &header.stamp,
+                    msg.log_time,
+                    topic,
+                    &mut unstamped,
+                    &mut tracks,
+                );
                 let q = &pose.orientation;
                 let x = num("pose.position.x", pose.position.x)?;
                 let y = num("pose.position.y", pose.position.y)?;
@@ -257,7 +286,14 @@ pub fn read_mcap(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<Trajector
             _ => {
                 let (t, tw) = if schema == "geometry_msgs/msg/TwistStamped" {
                     let m: TwistStamped = cdr::deserialize(&msg.data).map_err(bad)?;
-                    (stamp_seconds(&m.header.stamp), m.twist)
+                    let t = stamped_time(
+                        &m.header.stamp,
+                        msg.log_time,
+                        topic,
+                        &mut unstamped,
+                        &mut tracks,
+                    );
+                    (t, m.twist)
                 } else {
                     let m: Twist = cdr::deserialize(&msg.data).map_err(bad)?;
                     (ns_seconds(msg.log_time), m)

@@ -178,12 +178,12 @@ pub fn parse_optitrack(file: &Path, text: &str, opts: &LoadOptions) -> Result<Tr
     let time_key = axes[1].to_string();
 
     let mut bodies: Vec<Body> = Vec::new();
-    for c in 2..axes.len() {
+    for (c, &axis) in axes.iter().enumerate().skip(2) {
         if types.get(c) != Some(&"Rigid Body") {
             continue;
         }
         let name = names.get(c).copied().unwrap_or("");
-        let slot = match (quantity.get(c).copied(), axes[c]) {
+        let slot = match (quantity.get(c).copied(), axis) {
             (Some("Rotation"), "X") => 0,
             (Some("Rotation"), "Y") => 1,
             (Some("Rotation"), "Z") => 2,
@@ -232,7 +232,7 @@ pub fn parse_optitrack(file: &Path, text: &str, opts: &LoadOptions) -> Result<Tr
                 Error::parse_at(
                     file,
                     axis_at + 1,
-                    &format!("rigid body {}", b.name),
+                    format!("rigid body {}", b.name),
                     COLS[k],
                     "missing column (rotations must be quaternions)",
                 )
@@ -314,11 +314,12 @@ fn pose(v: &[f64; 7], scale: f64, plane: Plane) -> Option<Sample> {
         Plane::XZ => (v[4] * scale, -v[6] * scale, (-fz).atan2(fx)),
         Plane::XY => (v[4] * scale, v[5] * scale, fy.atan2(fx)),
     };
+    // `+ 0.0` turns a negative zero (from -Z = -0) into 0
     Some(Sample {
         t: 0.0,
-        x,
-        y,
-        theta: heading(theta),
+        x: x + 0.0,
+        y: y + 0.0,
+        theta: heading(theta) + 0.0,
         cmd: [0.0; 3],
     })
 }
