@@ -441,3 +441,67 @@ fn optitrack_without_length_units_or_with_euler_rotations_is_refused() {
         "{e}"
     );
 }
+
+/// A bag holding the fixture's first `/robot1/pose` message, its bytes changed by `edit`.
+fn bag_with_edited_pose(dir: &Path, edit: impl Fn(&mut Vec<u8>)) -> PathBuf {
+    let bytes = std::fs::read(data("ros2.mcap")).unwrap();
+    let msg = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/robot1/pose")
+        .unwrap();
+    let schema = msg.channel.schema.clone().unwrap();
+    let mut data = msg.data.to_vec();
+    edit(&mut data);
+    let path = dir.join("edited.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(&path).unwrap(),
+    ))
+    .unwrap();
+    let sid = w
+        .add_schema(&schema.name, &schema.encoding, &schema.data)
+        .unwrap();
+    let cid = w
+        .add_channel(sid, "/robot1/pose", "cdr", &Default::default())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: cid,
+        sequence: 0,
+        log_time: msg.log_time,
+        publish_time: msg.log_time,
+    };
+    w.write_to_known_channel(&header, &data).unwrap();
+    w.finish().unwrap();
+    path
+}
+
+#[test]
+fn mcap_corrupt_messages_are_errors_naming_the_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = LoadOptions::default();
+    // CDR little endian: encapsulation (4), stamp (8), frame_id "map" (4 + 4), then position.x (8)
+    let ok = bag_with_edited_pose(dir.path(), |_| {});
+    assert_eq!(
+        log::read_mcap(&ok, &opts).unwrap().tracks[0].samples.len(),
+        1
+    );
+    let nan = bag_with_edited_pose(dir.path(), |d| {
+        d[20..28].copy_from_slice(&f64::NAN.to_le_bytes())
+    });
+    let e = log::read_mcap(&nan, &opts).unwrap_err().to_string();
+    assert!(
+        e.contains("message 1 on /robot1/pose") && e.contains("pose.position.x"),
+        "{e}"
+    );
+    let long = bag_with_edited_pose(dir.path(), |d| {
+        d[12..16].copy_from_slice(&u32::MAX.to_le_bytes())
+    });
+    let e = log::read_mcap(&long, &opts).unwrap_err().to_string();
+    assert!(
+        e.contains("message 1 on /robot1/pose") && e.contains("cannot decode"),
+        "{e}"
+    );
+    let cut = bag_with_edited_pose(dir.path(), |d| d.truncate(30));
+    let e = log::read_mcap(&cut, &opts).unwrap_err().to_string();
+    assert!(e.contains("cannot decode"), "{e}");
+}

@@ -126,6 +126,32 @@ fn ns_seconds(ns: u64) -> f64 {
     (ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9
 }
 
+/// Whether the `count` strings that follow a message's leading header stamp (the header's `frame_id`, then
+/// e.g. an `Odometry`'s `child_frame_id`) fit in the message. The CDR decoder allocates a string's stated
+/// length before reading it, so a corrupt length is refused here rather than allocated.
+fn strings_fit(data: &[u8], count: usize) -> bool {
+    let little = data.get(1).is_some_and(|&b| b & 1 == 1);
+    let mut pos: usize = 4 + 8; // the encapsulation header, then the stamp's sec and nanosec
+    for _ in 0..count {
+        pos = 4 + (pos - 4).div_ceil(4) * 4;
+        let Some(bytes) = data.get(pos..pos + 4) else {
+            return false;
+        };
+        let b = [bytes[0], bytes[1], bytes[2], bytes[3]];
+        let len = if little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        } as usize;
+        pos += 4;
+        if len > data.len() - pos {
+            return false;
+        }
+        pos += len;
+    }
+    true
+}
+
 /// The robot a topic belongs to: its first segment, or `fallback` for a one-segment topic.
 fn robot_of(topic: &str, fallback: &str) -> String {
     let parts: Vec<&str> = topic.split('/').filter(|p| !p.is_empty()).collect();
@@ -219,6 +245,19 @@ pub fn read_mcap(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<Trajector
         }
         let bad =
             |e: cdr::Error| Error::input(path, &context, schema, format!("cannot decode: {e}"));
+        let strings = match schema {
+            "nav_msgs/msg/Odometry" => 2,
+            "geometry_msgs/msg/Twist" => 0,
+            _ => 1,
+        };
+        if !strings_fit(&msg.data, strings) {
+            return Err(Error::input(
+                path,
+                &context,
+                schema,
+                "cannot decode: a string longer than the message",
+            ));
+        }
         let num = |field: &str, v: f64| {
             if v.is_finite() {
                 Ok(v)
