@@ -100,7 +100,7 @@ fn canonical_csv_round_trips_bit_for_bit() {
                         s(
                             1.0e9 + 0.2,
                             1.0 / 3.0,
-                            -3.141592653589793 + 1e-15,
+                            -std::f64::consts::PI + 1e-15,
                             cmd([5e-324, 1e300, 2.0f64.sqrt()]),
                         ),
                         s(
@@ -411,4 +411,97 @@ fn cli_summarises_reports_and_writes_canonical_csv() {
     let written = log::read_csv(&out_csv).unwrap();
     let read = log::load(&input, &LoadOptions::default()).unwrap();
     assert_eq!(written.tracks, read.tracks);
+}
+
+#[test]
+fn optitrack_without_length_units_or_with_euler_rotations_is_refused() {
+    let text = std::fs::read_to_string(data("optitrack_mm.csv")).unwrap();
+    let opts = LoadOptions::default();
+    let p = Path::new("take.csv");
+    let no_units = text.replace(",Length Units,Millimeters", "");
+    let e = log::optitrack::parse_optitrack(p, &no_units, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("take.csv:1") && e.contains("Length Units"),
+        "{e}"
+    );
+    let mm = LoadOptions {
+        units: Some(LengthUnit::Millimeters),
+        ..LoadOptions::default()
+    };
+    let t = log::optitrack::parse_optitrack(p, &no_units, &mm).unwrap();
+    assert!(close(track(&t, "rover").samples[1].x, 0.01, 1e-9));
+    let euler = text.replace("Rotation Type,Quaternion", "Rotation Type,XYZ");
+    let e = log::optitrack::parse_optitrack(p, &euler, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("Rotation Type") && e.contains("Quaternion"),
+        "{e}"
+    );
+}
+
+/// A bag holding the fixture's first `/robot1/pose` message, its bytes changed by `edit`.
+fn bag_with_edited_pose(dir: &Path, edit: impl Fn(&mut Vec<u8>)) -> PathBuf {
+    let bytes = std::fs::read(data("ros2.mcap")).unwrap();
+    let msg = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/robot1/pose")
+        .unwrap();
+    let schema = msg.channel.schema.clone().unwrap();
+    let mut data = msg.data.to_vec();
+    edit(&mut data);
+    let path = dir.join("edited.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(&path).unwrap(),
+    ))
+    .unwrap();
+    let sid = w
+        .add_schema(&schema.name, &schema.encoding, &schema.data)
+        .unwrap();
+    let cid = w
+        .add_channel(sid, "/robot1/pose", "cdr", &Default::default())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: cid,
+        sequence: 0,
+        log_time: msg.log_time,
+        publish_time: msg.log_time,
+    };
+    w.write_to_known_channel(&header, &data).unwrap();
+    w.finish().unwrap();
+    path
+}
+
+#[test]
+fn mcap_corrupt_messages_are_errors_naming_the_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = LoadOptions::default();
+    // CDR little endian: encapsulation (4), stamp (8), frame_id "map" (4 + 4), then position.x (8)
+    let ok = bag_with_edited_pose(dir.path(), |_| {});
+    assert_eq!(
+        log::read_mcap(&ok, &opts).unwrap().tracks[0].samples.len(),
+        1
+    );
+    let nan = bag_with_edited_pose(dir.path(), |d| {
+        d[20..28].copy_from_slice(&f64::NAN.to_le_bytes())
+    });
+    let e = log::read_mcap(&nan, &opts).unwrap_err().to_string();
+    assert!(
+        e.contains("message 1 on /robot1/pose") && e.contains("pose.position.x"),
+        "{e}"
+    );
+    let long = bag_with_edited_pose(dir.path(), |d| {
+        d[12..16].copy_from_slice(&u32::MAX.to_le_bytes())
+    });
+    let e = log::read_mcap(&long, &opts).unwrap_err().to_string();
+    assert!(
+        e.contains("message 1 on /robot1/pose") && e.contains("cannot decode"),
+        "{e}"
+    );
+    let cut = bag_with_edited_pose(dir.path(), |d| d.truncate(30));
+    let e = log::read_mcap(&cut, &opts).unwrap_err().to_string();
+    assert!(e.contains("cannot decode"), "{e}");
 }
