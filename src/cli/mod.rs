@@ -14,6 +14,7 @@ pub mod migrate;
 pub mod models;
 pub mod sim;
 pub mod study;
+pub mod sysid;
 pub mod train;
 pub mod transfer;
 
@@ -110,6 +111,13 @@ pub enum Command {
     /// Read a trajectory log of real robots (canonical CSV, MRCLAM, OptiTrack Motive CSV, ROS 2 bag in
     /// MCAP): a summary per robot, its issues on stderr, and the canonical CSV with `--out`.
     Log(log::LogArgs),
+    /// Replay a log's commands open loop on a simulated robot, from the logged pose at the start of
+    /// each window: the position and heading error at each horizon (`replay.json`) and the paths.
+    Replay(sysid::ReplayArgs),
+    /// Fit the actuator model (delay, gains, angular-rate bias, lag, noise) to logs by minimising the
+    /// replay error, the model chosen among candidates on a validation part: `fit.json` (usable as
+    /// `replay --params`) and the world-file lines that put it into a world.
+    Sysid(sysid::SysidArgs),
 }
 
 /// The command line's parser: [`Cli`] with negative numbers taken as values by every option that takes
@@ -186,6 +194,8 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Models(a) => models::run(&a),
         Command::Export(a) => export::run(&a),
         Command::Log(a) => log::run(&a),
+        Command::Replay(a) => sysid::run_replay(&a),
+        Command::Sysid(a) => sysid::run_sysid(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Explain(a) => explain::run(&a),
         Command::Curve { log, out } => {
