@@ -66,7 +66,7 @@ fn within(what: &str, got: f64, want: f64, rel: f64) {
 fn replay_with_the_planted_actuator_model_reproduces_the_simulated_log() {
     let log = record("planted.toml", &["dynamics.actuator.noise=off"], 2000);
     let (name, robot) = create();
-    let replay = Replay::new(&log, &name, robot, None).unwrap();
+    let replay = Replay::new(&log, &name, robot, None, 0.5).unwrap();
     assert!(
         (replay.h - 0.05).abs() < 1e-12,
         "the log's step: {}",
@@ -108,7 +108,7 @@ fn replay_with_the_planted_actuator_model_reproduces_the_simulated_log() {
 fn sysid_recovers_planted_delay_gains_bias_lag_and_noise() {
     let log = record("planted.toml", &[], 12000);
     let (name, robot) = create();
-    let replay = Replay::new(&log, &name, robot, None).unwrap();
+    let replay = Replay::new(&log, &name, robot, None, 0.5).unwrap();
     let opts = FitOptions {
         replay: ReplayOptions {
             horizons: vec![1.0, 5.0],
@@ -151,7 +151,7 @@ fn sysid_recovers_planted_delay_gains_bias_lag_and_noise() {
 fn sysid_finds_planted_zeros_where_only_gains_were_planted() {
     let log = record("planted_zeros.toml", &[], 6000);
     let (name, robot) = create();
-    let replay = Replay::new(&log, &name, robot, None).unwrap();
+    let replay = Replay::new(&log, &name, robot, None, 0.5).unwrap();
     let opts = FitOptions {
         replay: ReplayOptions {
             horizons: vec![1.0, 5.0],

@@ -42,6 +42,10 @@ pub struct LogReplayArgs {
     /// The part of each robot's log used, as fractions of its duration: `0:0.5` is its first half.
     #[arg(long, default_value = "0:1")]
     pub slice: String,
+    /// The longest gap of a log (seconds without a pose) a window may span; windows never start or
+    /// end inside one.
+    #[arg(long, default_value_t = 0.5)]
+    pub max_gap: f64,
     /// Output directory (created if needed).
     #[arg(long)]
     pub out: PathBuf,
@@ -84,11 +88,17 @@ pub struct SysidArgs {
 
 impl LogReplayArgs {
     fn load_options(&self) -> Result<LoadOptions> {
-        let format: Format = self.format.parse().map_err(|e| Error::flag("--format", e))?;
+        let format: Format = self
+            .format
+            .parse()
+            .map_err(|e| Error::flag("--format", e))?;
         let units = self
             .units
             .as_deref()
-            .map(|u| u.parse::<LengthUnit>().map_err(|e| Error::flag("--units", e)))
+            .map(|u| {
+                u.parse::<LengthUnit>()
+                    .map_err(|e| Error::flag("--units", e))
+            })
             .transpose()?;
         let plane: Plane = self.plane.parse().map_err(|e| Error::flag("--plane", e))?;
         Ok(LoadOptions {
@@ -102,7 +112,10 @@ impl LogReplayArgs {
     fn options(&self) -> Result<ReplayOptions> {
         let horizons = parse_list("horizons", &self.horizons)?;
         if horizons.is_empty() || horizons.iter().any(|&h| h <= 0.0) {
-            return Err(Error::flag("--horizons", "needs horizons > 0 s, e.g. 1,5,30"));
+            return Err(Error::flag(
+                "--horizons",
+                "needs horizons > 0 s, e.g. 1,5,30",
+            ));
         }
         if !(self.every.is_finite() && self.every > 0.0) {
             return Err(Error::flag("--every", "must be > 0 s"));
@@ -117,6 +130,7 @@ impl LogReplayArgs {
             every: self.every,
             h: self.dt,
             slice: parse_slice(&self.slice)?,
+            max_gap: self.max_gap,
         })
     }
 
@@ -175,7 +189,10 @@ impl LogReplayArgs {
             }
         }
         let log = merged.ok_or_else(|| Error::flag("--log", "no log given"))?;
-        Replay::new(&log, &spec.name, robot, self.dt)
+        if !(self.max_gap.is_finite() && self.max_gap >= 0.0) {
+            return Err(Error::flag("--max-gap", "must be >= 0 s"));
+        }
+        Replay::new(&log, &spec.name, robot, self.dt, self.max_gap)
     }
 }
 
@@ -233,7 +250,11 @@ pub fn run_replay(a: &ReplayArgs) -> Result<()> {
     create_dir(&a.common.out)?;
     write_report(a.common.out.join("replay.json"), &report)?;
     let longest = opts.horizons.iter().copied().fold(0.0, f64::max);
-    let model = if a.params.is_some() { "fitted" } else { "nominal" };
+    let model = if a.params.is_some() {
+        "fitted"
+    } else {
+        "nominal"
+    };
     let paths = replay.paths(&params, longest, opts.slice, 4)?;
     draw(
         a.common.out.join("paths.png"),
@@ -243,7 +264,10 @@ pub fn run_replay(a: &ReplayArgs) -> Result<()> {
         a.common.out.join("errors.png"),
         sysid::error_figure(&[(model, &report)]),
     )?;
-    print_report(&format!("replay of {} ({model} model)", a.log.display()), &report);
+    print_report(
+        &format!("replay of {} ({model} model)", a.log.display()),
+        &report,
+    );
     Ok(())
 }
 
@@ -333,6 +357,9 @@ pub fn run_sysid(a: &SysidArgs) -> Result<()> {
     );
     print_report("nominal", &nominal);
     print_report("fitted", &fitted);
-    println!("world lines ({}):\n{lines}", out.join("actuator.toml").display());
+    println!(
+        "world lines ({}):\n{lines}",
+        out.join("actuator.toml").display()
+    );
     Ok(())
 }

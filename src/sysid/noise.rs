@@ -52,7 +52,7 @@ pub fn estimate_noise(
         let hi = ((slice.1 * last as f64).round() as usize).min(last);
         let mut run = Vec::new();
         for j in lo..hi {
-            if !tr.joined(j, j + 1) {
+            if !tr.measured(j) {
                 if !run.is_empty() {
                     runs.push(std::mem::take(&mut run));
                 }

@@ -10,8 +10,10 @@
 //! h`, then `theta += omega h`; for a holonomic base `x += vx h`, `y += vy h`, `theta += omega h`.
 //!
 //! Windows start every `every` s (default 1 s, overlapping) and last a horizon; a window that reaches
-//! past the track's end, leaves the slice, or spans a gap of the log ([`crate::log::GAP_FACTOR`]
-//! median periods without a sample) is not used. Its errors are the distance between the simulated and
+//! past the track's end or leaves the slice is not used, nor one that starts or ends inside a gap of the
+//! log ([`crate::log::GAP_FACTOR`] median periods without a sample) or spans a gap longer than
+//! `max_gap` (default 0.5 s). Through a shorter gap the command of the last sample before it stays in
+//! force, as the canonical log states it. Its errors are the distance between the simulated and
 //! the real position at the window's end and the heading difference there.
 
 use super::Params;
@@ -33,6 +35,8 @@ pub struct ReplayOptions {
     pub h: Option<f64>,
     /// The part of each track used, as fractions of its duration (`(0, 1)`: all of it).
     pub slice: (f64, f64),
+    /// The longest gap of the log a window may span, s.
+    pub max_gap: f64,
 }
 
 impl Default for ReplayOptions {
@@ -42,6 +46,7 @@ impl Default for ReplayOptions {
             every: 1.0,
             h: None,
             slice: (0.0, 1.0),
+            max_gap: 0.5,
         }
     }
 }
@@ -57,14 +62,23 @@ pub struct Prepared {
     pub poses: Vec<[f64; 3]>,
     /// The logged command in force at every grid point, in the drive's action units.
     pub commands: Vec<[f64; 3]>,
-    /// `gaps[k]`: how many of the grid intervals before point `k` lie in a gap of the log.
-    gaps: Vec<u32>,
+    /// Whether grid point `k` lies inside a gap of the log (its pose interpolated across it).
+    inside: Vec<bool>,
+    /// `long[k]`: how many of the grid intervals before point `k` lie in a gap longer than `max_gap`.
+    long: Vec<u32>,
 }
 
 impl Prepared {
-    /// Whether the grid points `a..=b` are joined without a gap.
+    /// Whether a window may run from grid point `a` to `b`: neither inside a gap, and no gap longer
+    /// than `max_gap` between them.
     pub fn joined(&self, a: usize, b: usize) -> bool {
-        self.gaps[b] == self.gaps[a]
+        self.long[b] == self.long[a] && !self.inside[a] && !self.inside[b]
+    }
+
+    /// Whether both ends of the grid interval from `k` to `k + 1` are measured poses (not interpolated
+    /// across a gap).
+    pub fn measured(&self, k: usize) -> bool {
+        !self.inside[k] && !self.inside[k + 1]
     }
 }
 
@@ -165,8 +179,15 @@ pub struct Window {
 
 impl Replay {
     /// Put `log` on the grid for `robot` (a velocity drive matching the log's commands). `h`: the grid
-    /// step (default: the median sample period over all tracks).
-    pub fn new(log: &Trajectory, robot_name: &str, robot: Robot, h: Option<f64>) -> Result<Replay> {
+    /// step (default: the median sample period over all tracks); `max_gap`: the longest gap a window
+    /// may span, s.
+    pub fn new(
+        log: &Trajectory,
+        robot_name: &str,
+        robot: Robot,
+        h: Option<f64>,
+        max_gap: f64,
+    ) -> Result<Replay> {
         let source = log.source.display().to_string();
         let need =
             match log.commands {
@@ -220,7 +241,7 @@ impl Replay {
             .tracks
             .iter()
             .filter(|t| t.samples.len() > 1)
-            .map(|t| prepare(t, h, scale))
+            .map(|t| prepare(t, h, scale, max_gap))
             .collect();
         Ok(Replay {
             robot,
@@ -429,7 +450,7 @@ impl Replay {
 }
 
 /// One track on the grid of step `h`, its commands divided by `scale` into action units.
-fn prepare(track: &crate::log::Track, h: f64, scale: [f64; 3]) -> Prepared {
+fn prepare(track: &crate::log::Track, h: f64, scale: [f64; 3], max_gap: f64) -> Prepared {
     let s = &track.samples;
     let t0 = s[0].t;
     let span = s[s.len() - 1].t - t0;
@@ -438,8 +459,9 @@ fn prepare(track: &crate::log::Track, h: f64, scale: [f64; 3]) -> Prepared {
     let eps = 1e-6 * h;
     let mut poses = Vec::with_capacity(n + 1);
     let mut commands = Vec::with_capacity(n + 1);
-    let mut gaps = Vec::with_capacity(n + 1);
-    let (mut i, mut in_gaps, mut prev_gap) = (0usize, 0u32, false);
+    let mut inside = Vec::with_capacity(n + 1);
+    let mut long = Vec::with_capacity(n + 1);
+    let (mut i, mut in_long, mut prev_long) = (0usize, 0u32, false);
     for k in 0..=n {
         let t = t0 + k as f64 * h;
         while i + 1 < s.len() && s[i + 1].t <= t + eps {
@@ -457,13 +479,20 @@ fn prepare(track: &crate::log::Track, h: f64, scale: [f64; 3]) -> Prepared {
                 wrap_angle(a.theta + wrap_angle(b.theta - a.theta) * f),
             ]
         };
-        // the interval ending at this point is in a gap when the samples around it are too far apart
-        let gap = i + 1 < s.len() && s[i + 1].t - a.t > gap_limit && (a.t - t).abs() > eps;
-        if k > 0 && (gap || prev_gap) {
-            in_gaps += 1;
+        // inside a gap: strictly between two samples too far apart
+        let span = if i + 1 < s.len() {
+            s[i + 1].t - a.t
+        } else {
+            0.0
+        };
+        let gap = span > gap_limit && (a.t - t).abs() > eps;
+        let is_long = gap && span > max_gap;
+        if k > 0 && (is_long || prev_long) {
+            in_long += 1;
         }
-        prev_gap = gap;
-        gaps.push(in_gaps);
+        prev_long = is_long;
+        inside.push(gap);
+        long.push(in_long);
         poses.push(pose);
         let mut c = [0.0; 3];
         for ch in 0..3 {
@@ -478,6 +507,7 @@ fn prepare(track: &crate::log::Track, h: f64, scale: [f64; 3]) -> Prepared {
         t0,
         poses,
         commands,
-        gaps,
+        inside,
+        long,
     }
 }
