@@ -11,6 +11,7 @@ pub mod explain;
 pub mod export;
 pub mod migrate;
 pub mod models;
+pub mod robustness;
 pub mod sim;
 pub mod study;
 pub mod train;
@@ -106,6 +107,9 @@ pub enum Command {
     /// running it there: counts per rule and seed, and a verdict (exit code 0 for pass or warn, 1 for
     /// reject).
     Check(check::CheckArgs),
+    /// Evaluate a model in its world and in perturbed ones (sensor noise, mass, delay, ...): every
+    /// metric's drop with a 95% interval, and single-axis sweeps.
+    Robustness(robustness::RobustnessArgs),
 }
 
 /// The command line's parser: [`Cli`] with negative numbers taken as values by every option that takes
@@ -191,6 +195,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::TuneBaselines(a) => study::tune_baselines(&a),
         Command::Train(a) => train::run(&a),
         Command::Transfer(a) => transfer::run(&a),
+        Command::Robustness(a) => robustness::run(&a),
     };
     done.map(|()| 0)
 }

@@ -33,13 +33,26 @@
 //! kind = "saturation"  # per-wheel limit of a differential drive
 //! mode = "clip"        # or "scale"
 //! ```
+//!
+//! A third, `[[dynamics.sensor]]`, models the robots' sensing between the scene and the observations
+//! their controllers get (noise, bias, neighbour dropout: [`sensor`]); [`Sensor`] is its hook trait.
+//! [`perturb`] maps the perturbation keys of `swarmlens robustness` and of domain randomisation in
+//! training onto edits of a world, these lists included.
+//! ```toml
+//! [[dynamics.sensor]]
+//! kind = "dropout"     # each neighbour unseen with probability p per step
+//! p = 0.1
+//! ```
 
 pub mod actuator;
+pub mod perturb;
 mod reflex;
+pub mod sensor;
 mod shield;
 
 pub use actuator::{Actuator, ActuatorContext};
 pub use reflex::Reflex;
+pub use sensor::{Sensor, SensorContext};
 pub use shield::Shield;
 
 use crate::error::{Error, Result};
@@ -58,6 +71,61 @@ pub struct DynamicsSpec {
     /// The actuator models, applied in this order to the drives' commands before every step.
     #[serde(default)]
     pub actuator: Vec<ActuatorSpec>,
+    /// The sensor models, applied in this order to every observation a controller gets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor: Vec<SensorSpec>,
+}
+
+/// One `[[dynamics.sensor]]` entry (see [`sensor`] for what each does).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SensorSpec {
+    /// Gaussian noise on every slot, drawn at every observation.
+    Noise(SensorNoiseSpec),
+    /// A constant offset per robot and slot, drawn at every episode reset.
+    Bias(SensorNoiseSpec),
+    /// Each neighbour unseen with a probability at every observation.
+    Dropout(DropoutSpec),
+}
+
+/// `kind = "noise"` and `kind = "bias"` of `[[dynamics.sensor]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorNoiseSpec {
+    /// The standard deviation in the observation's units (m, m/s, unit vectors), finite and >= 0.
+    pub std: f64,
+    /// The team it acts on (default: every robot).
+    #[serde(default)]
+    pub team: Option<String>,
+}
+
+/// `kind = "dropout"` of `[[dynamics.sensor]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DropoutSpec {
+    /// The probability that a neighbour goes unseen at an observation, in [0, 1].
+    pub p: f64,
+    /// The team it acts on (default: every robot).
+    #[serde(default)]
+    pub team: Option<String>,
+}
+
+impl SensorSpec {
+    /// The entry's `kind`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SensorSpec::Noise(_) => "noise",
+            SensorSpec::Bias(_) => "bias",
+            SensorSpec::Dropout(_) => "dropout",
+        }
+    }
+    /// The team the entry names, if any.
+    pub fn team(&self) -> Option<&str> {
+        match self {
+            SensorSpec::Noise(n) | SensorSpec::Bias(n) => n.team.as_deref(),
+            SensorSpec::Dropout(d) => d.team.as_deref(),
+        }
+    }
 }
 
 /// One `[[dynamics.actuator]]` entry (see [`actuator`] for what each does).
@@ -280,7 +348,70 @@ impl DynamicsSpec {
         for (k, a) in spec.actuator.iter().enumerate() {
             spec.check_actuator(k, a, file)?;
         }
+        for (k, s) in spec.sensor.iter().enumerate() {
+            spec.check_sensor(k, s, file)?;
+        }
         Ok(spec)
+    }
+
+    fn check_sensor(&self, k: usize, s: &SensorSpec, file: &Path) -> Result<()> {
+        let at = format!("dynamics.sensor[{k}] ({})", s.kind());
+        let bad = |key: &str, msg: String| Error::input(file, &at, key, msg);
+        let overlaps = |b: &SensorSpec| {
+            b.kind() == s.kind()
+                && (s.team().is_none() || b.team().is_none() || s.team() == b.team())
+        };
+        if self.sensor[..k].iter().any(overlaps) {
+            return Err(bad(
+                "kind",
+                format!(
+                    "a second {:?} entry for the same robots (give each a different team)",
+                    s.kind()
+                ),
+            ));
+        }
+        match s {
+            SensorSpec::Noise(n) | SensorSpec::Bias(n) => {
+                if !(n.std.is_finite() && n.std >= 0.0) {
+                    return Err(bad(
+                        "std",
+                        format!("must be finite and >= 0, got {}", n.std),
+                    ));
+                }
+            }
+            SensorSpec::Dropout(d) => {
+                if !(0.0..=1.0).contains(&d.p) {
+                    return Err(bad("p", format!("must be in [0, 1], got {}", d.p)));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The sensors, in list order, checked against `world`'s teams (a named team must exist); errors
+    /// name the world file, the entry and the key.
+    pub fn build_sensors(&self, world: &World) -> Result<Vec<Box<dyn Sensor>>> {
+        self.sensor
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let team = match s.team() {
+                    None => None,
+                    Some(name) => Some(world.team_index(name).ok_or_else(|| {
+                        Error::input(
+                            &world.file,
+                            format!("dynamics.sensor[{k}] ({})", s.kind()),
+                            "team",
+                            format!(
+                                "no team {name:?} in the world (teams: {})",
+                                world.teams.join(", ")
+                            ),
+                        )
+                    })?),
+                };
+                Ok(sensor::build(s, team))
+            })
+            .collect()
     }
 
     fn check_actuator(&self, k: usize, a: &ActuatorSpec, file: &Path) -> Result<()> {

@@ -5,6 +5,7 @@
 //! the `summary.json` content that `swarmlens eval` writes, and [`figure`] draws Fig. 2e-f.
 
 pub mod figure;
+pub mod robustness;
 pub mod summary;
 pub mod transfer;
 
@@ -104,22 +105,7 @@ fn episodes(
     adjust: impl Fn(&Env, Vec<Box<dyn Controller>>) -> Result<Vec<Box<dyn Controller>>>,
     progress: bool,
 ) -> Result<Rollouts> {
-    if o.episodes == 0 {
-        return Err(Error::Invalid(
-            "an evaluation needs at least one episode".into(),
-        ));
-    }
-    if o.steps == Some(0) {
-        return Err(Error::Invalid(
-            "an evaluation needs at least one step per episode".into(),
-        ));
-    }
-    if o.seed.checked_add(o.episodes - 1).is_none() {
-        return Err(Error::Invalid(format!(
-            "seed {} + {} episodes runs past the largest seed",
-            o.seed, o.episodes
-        )));
-    }
+    check_counts(o)?;
     let mut world = World::load_with(&o.world, &o.set)?;
     if let Some(t) = &o.without_team {
         if world.team_index(t).is_none() {
@@ -136,8 +122,48 @@ fn episodes(
         world = world.without_team(t);
     }
     let model = o.model.as_ref().map(Model::load).transpose()?;
+    episodes_in(&world, model.as_ref(), o, adjust, progress)
+}
+
+/// Refuse an evaluation of no episode, of no step, or whose seeds run past the largest.
+fn check_counts(o: &EvalOptions) -> Result<()> {
+    if o.episodes == 0 {
+        return Err(Error::Invalid(
+            "an evaluation needs at least one episode".into(),
+        ));
+    }
+    if o.steps == Some(0) {
+        return Err(Error::Invalid(
+            "an evaluation needs at least one step per episode".into(),
+        ));
+    }
+    if o.seed.checked_add(o.episodes - 1).is_none() {
+        return Err(Error::Invalid(format!(
+            "seed {} + {} episodes runs past the largest seed",
+            o.seed, o.episodes
+        )));
+    }
+    Ok(())
+}
+
+/// [`run_episodes`] in `world` as given (a world built in memory, e.g. a perturbed one:
+/// [`crate::dynamics::perturb`]) with `model` already loaded: `o`'s world file, overrides, model path
+/// and team to remove are not read.
+pub fn run_episodes_in(world: &World, model: Option<&Model>, o: &EvalOptions) -> Result<Rollouts> {
+    episodes_in(world, model, o, |_, ctls| Ok(ctls), false)
+}
+
+/// The episodes of `o` in `world` with `model`.
+fn episodes_in(
+    world: &World,
+    model: Option<&Model>,
+    o: &EvalOptions,
+    adjust: impl Fn(&Env, Vec<Box<dyn Controller>>) -> Result<Vec<Box<dyn Controller>>>,
+    progress: bool,
+) -> Result<Rollouts> {
+    check_counts(o)?;
     let spec = ControllerSpec::parse(&o.controller)?;
-    let mut env = Env::new(&world, o.seed)?;
+    let mut env = Env::new(world, o.seed)?;
     let metrics: Vec<String> = env
         .task()
         .metric_names()
@@ -155,13 +181,7 @@ fn episodes(
         env.reset(o.seed + k)?;
         let mut ctls = adjust(
             &env,
-            crate::registry::build(
-                &spec,
-                &env,
-                o.seed + k,
-                model.as_ref(),
-                o.baselines.as_ref(),
-            )?,
+            crate::registry::build(&spec, &env, o.seed + k, model, o.baselines.as_ref())?,
         )?;
         let mut acts = vec![Vec::new(); env.team_names().len()];
         let mut ep = vec![env.metrics()];

@@ -82,6 +82,37 @@ impl ObsLayout {
         }
         out
     }
+    /// The robot neighbours the observation lists, as [`crate::dynamics::SensorContext`] takes them: per
+    /// kind of neighbour (`nb` in assembly; `pred`, then `prey` in pursuit), the slots of each listed
+    /// neighbour `KIND{k}.*` in place order (nearest first), each a run of consecutive slots. Cells
+    /// (`cell{k}`) and the target are places, not robots, and are not listed.
+    pub fn neighbour_lists(&self) -> Vec<Vec<std::ops::Range<usize>>> {
+        let mut out = Vec::new();
+        for kind in NEIGHBOUR_KINDS {
+            let mut list: Vec<std::ops::Range<usize>> = Vec::new();
+            for (i, s) in self.slots.iter().enumerate() {
+                let Some((prefix, _)) = s.name.split_once('.') else {
+                    continue;
+                };
+                let Some(k) = prefix
+                    .strip_prefix(kind)
+                    .and_then(|d| d.parse::<usize>().ok())
+                else {
+                    continue;
+                };
+                let n = list.len();
+                match list.get_mut(k) {
+                    Some(r) if r.end == i => r.end = i + 1,
+                    None if n == k => list.push(i..i + 1),
+                    _ => {}
+                }
+            }
+            if !list.is_empty() {
+                out.push(list);
+            }
+        }
+        out
+    }
     /// Slot indices selected by `pattern`: a slot name, a group name, or a name with `*` wildcards
     /// (`pred*.dx`, `prey*.dh*`). An error names the pattern when nothing matches.
     pub fn select(&self, pattern: &str) -> Result<Vec<usize>> {
@@ -152,6 +183,9 @@ impl ObsLayout {
         Ok(())
     }
 }
+
+/// The slot-name prefixes of the robot neighbours an observation lists (followed by the place, `nb0`).
+pub const NEIGHBOUR_KINDS: [&str; 3] = ["nb", "pred", "prey"];
 
 /// `*` matches any run of characters; everything else matches itself.
 fn glob(pattern: &str, name: &str) -> bool {

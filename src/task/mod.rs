@@ -115,6 +115,18 @@ pub enum Task {
     Free,
 }
 
+/// Which way metric `name` is better, where the task says so: `"higher"` for the fractions of a shape
+/// filled (`coverage`, `inside`, `area_coverage`), `"lower"` for collisions and contacts and for
+/// `uniformity` (a variance); `None` for the descriptive ones, whose good direction depends on the team
+/// (pursuit's `catches`, `polarisation`, `milling`, `dispersion`, the nearest prey's angle and distance).
+pub fn metric_better(name: &str) -> Option<&'static str> {
+    match name {
+        "coverage" | "inside" | "area_coverage" => Some("higher"),
+        "reward_collisions" | "contacts" | "wall_contacts" | "uniformity" => Some("lower"),
+        _ => None,
+    }
+}
+
 /// Names of the metrics of a world without a task.
 pub const FREE_METRICS: [&str; 2] = ["contacts", "wall_contacts"];
 

@@ -198,6 +198,11 @@ pub struct TrainConfig {
     /// How the trained model is meant to be run (`[deploy]`; absent: the card names the training world).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deploy: Option<DeployConfig>,
+    /// Domain randomisation: `[[randomise]]` entries (`key = "mass"`, `range = [0.8, 1.2]`), each key
+    /// drawn afresh at every episode of every environment from the episode's seed
+    /// ([`crate::dynamics::perturb`]); none: the training world as it is.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub randomise: Vec<crate::dynamics::perturb::PerturbRange>,
 }
 
 impl TrainConfig {
@@ -266,6 +271,13 @@ impl TrainConfig {
         }
         if let Some(d) = &self.deploy {
             d.check(path)?;
+        }
+        for (i, r) in self.randomise.iter().enumerate() {
+            let at = format!("randomise[{i}] ({})", r.key.name());
+            r.check().map_err(|m| bad(&at, "range", m))?;
+            if self.randomise[..i].iter().any(|q| q.key == r.key) {
+                return Err(bad(&at, "key", "a second entry for the same key".into()));
+            }
         }
         self.learn.check_extensions(path)
     }

@@ -253,9 +253,10 @@ pub type RobotSuggestions = BTreeMap<String, Robot>;
 /// The lists of typed entries a world file has, each entry a table told apart by one key: the list's
 /// dotted path and that key. `--set` addresses their entries by that key's value
 /// (`dynamics.filter.shield.range=1.01`, `task.reward.difference=off`).
-pub const TAGGED_LISTS: [(&str, &str); 3] = [
+pub const TAGGED_LISTS: [(&str, &str); 4] = [
     ("dynamics.filter", "kind"),
     ("dynamics.actuator", "kind"),
+    ("dynamics.sensor", "kind"),
     ("task.reward", "term"),
 ];
 

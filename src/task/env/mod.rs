@@ -10,7 +10,7 @@ mod step;
 use super::layout::{ActionLayout, ObsLayout};
 use super::reward::{self, FilterTrace, RewardTerm, TermContext};
 use super::{assembly, pursuit, ObsSettings, Scene, Scratch, Snapshot, Task, TaskSpec};
-use crate::dynamics::{ActionFilter, Actuator, DynamicsSpec};
+use crate::dynamics::{ActionFilter, Actuator, DynamicsSpec, Sensor};
 use crate::error::{Error, Result};
 use crate::robot::{ActionMap, Drive};
 use crate::sim::{Sim, SimState};
@@ -48,9 +48,22 @@ pub struct Env {
     commands: Vec<[f64; 3]>,
     /// The `[[dynamics.actuator]]` list, applied in order to the commands before every step.
     actuators: Vec<Box<dyn Actuator>>,
+    /// The `[[dynamics.sensor]]` list, applied in order to every observation a controller gets.
+    sensors: Vec<Box<dyn Sensor>>,
+    /// Per team: its layout's robot neighbour lists ([`ObsLayout::neighbour_lists`]), for the sensors.
+    neighbour_lists: Vec<Vec<Vec<std::ops::Range<usize>>>>,
     /// The `[[task.reward]]` list, folded in order after the paper's reward.
     terms: Vec<Box<dyn RewardTerm>>,
     scratch: Scratch,
+}
+
+/// Whether `world`'s actions go to the simulation as they are given (see [`Env`]'s `direct`).
+fn is_direct(world: &World, actuators: &[Box<dyn Actuator>]) -> bool {
+    actuators.is_empty()
+        && world
+            .populations
+            .iter()
+            .all(|p| p.robot.action_map == ActionMap::None && p.robot.drive.channels() == 2)
 }
 
 /// A view of `sim`'s agents (a free function, so that it can borrow beside a mutable task).
@@ -158,7 +171,7 @@ impl Env {
                 }
             }
         }
-        let layouts = world
+        let layouts: Vec<ObsLayout> = world
             .teams
             .iter()
             .map(|t| match &task {
@@ -180,11 +193,9 @@ impl Env {
             .map(|f| terms.iter().any(|t| t.traces() == Some(f.kind())))
             .collect();
         let actuators = dynamics.build_actuators(world)?;
-        let direct = actuators.is_empty()
-            && world
-                .populations
-                .iter()
-                .all(|p| p.robot.action_map == ActionMap::None && p.robot.drive.channels() == 2);
+        let direct = is_direct(world, &actuators);
+        let sensors = dynamics.build_sensors(world)?;
+        let neighbour_lists = layouts.iter().map(|l| l.neighbour_lists()).collect();
         let sim = Sim::new(world, seed)?;
         let mut env = Env {
             world: world.clone(),
@@ -204,6 +215,8 @@ impl Env {
             direct,
             commands: vec![[0.0; 3]; n],
             actuators,
+            sensors,
+            neighbour_lists,
             traced,
             traces: Vec::new(),
             terms,
@@ -228,9 +241,48 @@ impl Env {
         for (k, a) in self.actuators.iter_mut().enumerate() {
             a.reset(self.sim.agents(), seed, k);
         }
+        for (k, s) in self.sensors.iter_mut().enumerate() {
+            s.reset(self.sim.agents(), seed, k);
+        }
         self.noise_rng = ChaCha8Rng::seed_from_u64(seed);
         self.noise_rng.set_stream(2);
         self.refresh();
+        Ok(())
+    }
+
+    /// Run the next episodes in `world`, a variant of this environment's world with the same teams and
+    /// robot counts (other masses, drags, step, actuators or sensors: [`crate::dynamics::perturb`]):
+    /// its `[dynamics]` lists are built afresh, the task and its reward terms kept. Takes effect at the
+    /// next [`Self::reset`]. Errors name the world's file when the teams differ or a list is refused.
+    pub fn set_world(&mut self, world: World) -> Result<()> {
+        if world.teams != self.world.teams || world.agent_count() != self.world.agent_count() {
+            return Err(Error::input(
+                &world.file,
+                "populations",
+                "count",
+                "a world for an existing environment needs its teams and robot counts",
+            ));
+        }
+        let dynamics = DynamicsSpec::of(&world)?;
+        let filters = dynamics.build(matches!(self.task, Task::Assembly(_)), &world.file)?;
+        if filters.len() != self.filters.len()
+            || filters
+                .iter()
+                .zip(&self.filters)
+                .any(|(a, b)| a.kind() != b.kind())
+        {
+            return Err(Error::input(
+                &world.file,
+                "dynamics",
+                "filter",
+                "a world for an existing environment needs the same action filters",
+            ));
+        }
+        self.filters = filters;
+        self.actuators = dynamics.build_actuators(&world)?;
+        self.direct = is_direct(&world, &self.actuators);
+        self.sensors = dynamics.build_sensors(&world)?;
+        self.world = world;
         Ok(())
     }
 

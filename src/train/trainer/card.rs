@@ -80,6 +80,11 @@ impl Trainer {
             "robots": self.world.team_robots(),
             "final_metrics": final_metrics,
         });
+        if !self.cfg.randomise.is_empty() {
+            // the domain randomisation it was trained under, as the config lists it
+            model["randomise"] = serde_json::to_value(&self.cfg.randomise)
+                .map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
+        }
         if let Some(d) = &self.cfg.deploy {
             // the worlds it is meant for, copied with their shapes and robots: the directory works alone
             let base = self.config_path.parent().unwrap_or(Path::new("."));

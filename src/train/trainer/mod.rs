@@ -135,6 +135,19 @@ impl Trainer {
                 return Err(bad("teams", format!("unknown team {t:?}")));
             }
         }
+        // every range's ends must make a world the environments can run
+        for (i, r) in cfg.randomise.iter().enumerate() {
+            for v in r.range {
+                crate::dynamics::perturb::apply(&world, &[(r.key, v)]).map_err(|e| {
+                    Error::input(
+                        config_path,
+                        format!("randomise[{i}] ({})", r.key.name()),
+                        "range",
+                        e.to_string(),
+                    )
+                })?;
+            }
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let env = &batch.envs[0];
         let d = env.obs_len();

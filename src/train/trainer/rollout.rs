@@ -1,11 +1,28 @@
 //! The [`Trainer`]'s rollouts: one episode in every environment, the team's exploring actions (Gaussian
 //! noise plus random actions with a decaying probability), an imitating team's rule-based actions and its
-//! DAgger mix, and the transitions stored (one-step or n-step, chosen or applied actions).
+//! DAgger mix, and the transitions stored (one-step or n-step, chosen or applied actions). Under a
+//! `[[randomise]]` list every environment gets a world drawn from its episode's seed before its reset
+//! (domain randomisation).
 
 use super::{EpisodeLog, Trainer};
+use crate::dynamics::perturb::{self, Key, PerturbRange};
 use crate::error::{Error, Result};
 use crate::train::replay::NStep;
+use crate::world::World;
 use rand::Rng;
+
+/// `world` with `ranges` drawn from `seed`, and the values drawn; `None` without ranges.
+fn randomised(
+    world: &World,
+    ranges: &[PerturbRange],
+    seed: u64,
+) -> Result<Option<(World, Vec<(Key, f64)>)>> {
+    if ranges.is_empty() {
+        return Ok(None);
+    }
+    let values = perturb::draw_seeded(ranges, seed);
+    Ok(Some((perturb::apply(world, &values)?, values)))
+}
 
 /// An exploring action: `x` plus Gaussian noise of standard deviation `noise`, clipped to the force box.
 fn jitter(rng: &mut impl Rng, x: f32, noise: f64) -> f32 {
@@ -25,20 +42,42 @@ impl Trainer {
         e.random_start + (e.random_end - e.random_start) * f
     }
 
+    /// The seed of every environment's reset at episode `k`.
+    pub fn episode_seeds(&self, k: u64) -> Vec<u64> {
+        let n_envs = self.cfg.n_envs as u64;
+        (0..n_envs)
+            .map(|e| {
+                self.cfg
+                    .seed
+                    .wrapping_mul(1_000_003)
+                    .wrapping_add(k * n_envs + e)
+            })
+            .collect()
+    }
+
+    /// The world environment `e` runs episode `k` in under the config's `[[randomise]]` list: the
+    /// training world with values drawn from the episode's seed ([`perturb::draw_seeded`]), with the
+    /// values; `None` without the list (the training world as it is).
+    pub fn episode_world(&self, k: u64, e: usize) -> Result<Option<(World, Vec<(Key, f64)>)>> {
+        let seed = self.episode_seeds(k).get(e).copied().ok_or_else(|| {
+            Error::Invalid(format!(
+                "environment {e} of a run with {} environments",
+                self.cfg.n_envs
+            ))
+        })?;
+        randomised(&self.world, &self.cfg.randomise, seed)
+    }
+
     /// Run one episode: rollouts in every environment, then the updates. Returns its log row.
     pub fn episode(&mut self) -> Result<EpisodeLog> {
         let k = self.counters.episode;
         let eps = self.epsilon(k);
         let n_envs = self.cfg.n_envs;
-        let seeds: Vec<u64> = (0..n_envs as u64)
-            .map(|e| {
-                self.cfg
-                    .seed
-                    .wrapping_mul(1_000_003)
-                    .wrapping_add(k * n_envs as u64 + e)
-            })
-            .collect();
+        let seeds = self.episode_seeds(k);
         for (env, &s) in self.batch.envs.iter_mut().zip(&seeds) {
+            if let Some((w, _)) = randomised(&self.world, &self.cfg.randomise, s)? {
+                env.set_world(w)?;
+            }
             env.reset(s)?;
         }
         if let Some(im) = &mut self.imitator {
