@@ -58,6 +58,9 @@ pub enum Key {
     ActuatorLag,
 }
 
+/// Drawn values, one per key, in the order of their ranges.
+pub type Values = Vec<(Key, f64)>;
+
 /// Every key, in the order of the module documentation.
 pub const KEYS: [Key; 9] = [
     Key::ObsNoise,
@@ -216,7 +219,7 @@ impl PerturbRange {
 }
 
 /// One value per range, each uniform in its `[LO, HI]` (exactly LO where LO == HI), from `rng`.
-pub fn draw(ranges: &[PerturbRange], rng: &mut impl Rng) -> Vec<(Key, f64)> {
+pub fn draw(ranges: &[PerturbRange], rng: &mut impl Rng) -> Values {
     ranges
         .iter()
         .map(|r| {
@@ -228,7 +231,7 @@ pub fn draw(ranges: &[PerturbRange], rng: &mut impl Rng) -> Vec<(Key, f64)> {
 }
 
 /// [`draw`] from a generator of its own seeded by `seed` (an episode's seed: domain randomisation).
-pub fn draw_seeded(ranges: &[PerturbRange], seed: u64) -> Vec<(Key, f64)> {
+pub fn draw_seeded(ranges: &[PerturbRange], seed: u64) -> Values {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(5);
     draw(ranges, &mut rng)

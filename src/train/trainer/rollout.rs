@@ -5,7 +5,7 @@
 //! (domain randomisation).
 
 use super::{EpisodeLog, Trainer};
-use crate::dynamics::perturb::{self, Key, PerturbRange};
+use crate::dynamics::perturb::{self, PerturbRange, Values};
 use crate::error::{Error, Result};
 use crate::train::replay::NStep;
 use crate::world::World;
@@ -16,7 +16,7 @@ fn randomised(
     world: &World,
     ranges: &[PerturbRange],
     seed: u64,
-) -> Result<Option<(World, Vec<(Key, f64)>)>> {
+) -> Result<Option<(World, Values)>> {
     if ranges.is_empty() {
         return Ok(None);
     }
@@ -58,7 +58,7 @@ impl Trainer {
     /// The world environment `e` runs episode `k` in under the config's `[[randomise]]` list: the
     /// training world with values drawn from the episode's seed ([`perturb::draw_seeded`]), with the
     /// values; `None` without the list (the training world as it is).
-    pub fn episode_world(&self, k: u64, e: usize) -> Result<Option<(World, Vec<(Key, f64)>)>> {
+    pub fn episode_world(&self, k: u64, e: usize) -> Result<Option<(World, Values)>> {
         let seed = self.episode_seeds(k).get(e).copied().ok_or_else(|| {
             Error::Invalid(format!(
                 "environment {e} of a run with {} environments",
