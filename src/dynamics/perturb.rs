@@ -137,6 +137,14 @@ impl Key {
         Err(format!("{} must be {range}, got {v}", self.name()))
     }
 
+    /// `v` as [`apply`] applies it: `action_delay` rounded to whole steps, the others as they are.
+    pub fn quantise(self, v: f64) -> f64 {
+        match self {
+            Key::ActionDelay => v.round(),
+            _ => v,
+        }
+    }
+
     /// The key's value in `world` as it is: 1 for a factor, the first entry's value for a list key
     /// (0 without one).
     pub fn nominal(self, world: &World) -> f64 {
@@ -218,14 +226,16 @@ impl PerturbRange {
     }
 }
 
-/// One value per range, each uniform in its `[LO, HI]` (exactly LO where LO == HI), from `rng`.
+/// One value per range, each uniform in its `[LO, HI]` (exactly LO where LO == HI), from `rng`;
+/// `action_delay` rounded to whole steps.
 pub fn draw(ranges: &[PerturbRange], rng: &mut impl Rng) -> Values {
     ranges
         .iter()
         .map(|r| {
             let [lo, hi] = r.range;
             let u: f64 = rng.random();
-            (r.key, if lo == hi { lo } else { lo + (hi - lo) * u })
+            let v = if lo == hi { lo } else { lo + (hi - lo) * u };
+            (r.key, r.key.quantise(v))
         })
         .collect()
 }

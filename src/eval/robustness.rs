@@ -13,7 +13,8 @@
 //! undefined (`null`). The mean drop over the samples comes with its 95% t-interval
 //! ([`crate::stats::mean_ci`]).
 //!
-//! Single-axis sweeps: each key alone at `sweep_points` evenly spaced values from LO to HI, the other
+//! Single-axis sweeps: each key alone at `sweep_points` evenly spaced values from LO to HI (a delay
+//! rounded to whole steps, as it is applied), the other
 //! keys at their nominal values, each point's drop with the 95% interval over the paired episodes of
 //! `(nominal_k - perturbed_k) / |nominal|`.
 
@@ -226,7 +227,10 @@ pub fn robustness(world: &World, model: &Model, o: &RobustnessOptions) -> Result
             let [lo, hi] = r.range;
             let n = o.sweep_points;
             (0..n)
-                .map(|i| lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64)
+                .map(|i| {
+                    r.key
+                        .quantise(lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64)
+                })
                 .collect()
         })
         .collect();
