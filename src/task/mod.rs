@@ -88,8 +88,8 @@ impl TaskSpec {
     }
 }
 
-/// A world's modifiers as written: its reward terms, action filters and extra observations, for a model
-/// card (empty lists: the paper's task).
+/// A world's modifiers as written: its reward terms, action filters and extra observations, and its
+/// sensor models where it has any (`sensors`), for a model card (empty lists: the paper's task).
 pub fn modifiers_card(world: &World) -> Result<serde_json::Value> {
     let spec = TaskSpec::of(world)?;
     let dynamics = DynamicsSpec::of(world)?;
@@ -97,11 +97,16 @@ pub fn modifiers_card(world: &World) -> Result<serde_json::Value> {
         Some(TaskSpec::Assembly(a)) => a.observe_extra.clone(),
         _ => Vec::new(),
     };
-    Ok(serde_json::json!({
+    let mut card = serde_json::json!({
         "reward": spec.as_ref().map_or(&[][..], |s| s.reward()),
         "filters": dynamics.filter,
         "observe_extra": observe_extra,
-    }))
+    });
+    if !dynamics.sensor.is_empty() {
+        card["sensors"] = serde_json::to_value(&dynamics.sensor)
+            .map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
+    }
+    Ok(card)
 }
 
 /// A task bound to one environment.
