@@ -12,6 +12,7 @@ pub mod export;
 pub mod log;
 pub mod migrate;
 pub mod models;
+pub mod robustness;
 pub mod sim;
 pub mod study;
 pub mod sysid;
@@ -118,6 +119,9 @@ pub enum Command {
     /// replay error, the model chosen among candidates on a validation part: `fit.json` (usable as
     /// `replay --params`) and the world-file lines that put it into a world.
     Sysid(sysid::SysidArgs),
+    /// Evaluate a model in its world and in perturbed ones (sensor noise, mass, delay, ...): every
+    /// metric's drop with a 95% interval, and single-axis sweeps.
+    Robustness(robustness::RobustnessArgs),
 }
 
 /// The command line's parser: [`Cli`] with negative numbers taken as values by every option that takes
@@ -206,6 +210,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::TuneBaselines(a) => study::tune_baselines(&a),
         Command::Train(a) => train::run(&a),
         Command::Transfer(a) => transfer::run(&a),
+        Command::Robustness(a) => robustness::run(&a),
     };
     done.map(|()| 0)
 }

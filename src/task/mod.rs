@@ -88,8 +88,8 @@ impl TaskSpec {
     }
 }
 
-/// A world's modifiers as written: its reward terms, action filters and extra observations, for a model
-/// card (empty lists: the paper's task).
+/// A world's modifiers as written: its reward terms, action filters and extra observations, and its
+/// sensor models where it has any (`sensors`), for a model card (empty lists: the paper's task).
 pub fn modifiers_card(world: &World) -> Result<serde_json::Value> {
     let spec = TaskSpec::of(world)?;
     let dynamics = DynamicsSpec::of(world)?;
@@ -97,11 +97,16 @@ pub fn modifiers_card(world: &World) -> Result<serde_json::Value> {
         Some(TaskSpec::Assembly(a)) => a.observe_extra.clone(),
         _ => Vec::new(),
     };
-    Ok(serde_json::json!({
+    let mut card = serde_json::json!({
         "reward": spec.as_ref().map_or(&[][..], |s| s.reward()),
         "filters": dynamics.filter,
         "observe_extra": observe_extra,
-    }))
+    });
+    if !dynamics.sensor.is_empty() {
+        card["sensors"] = serde_json::to_value(&dynamics.sensor)
+            .map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
+    }
+    Ok(card)
 }
 
 /// A task bound to one environment.
@@ -113,6 +118,18 @@ pub enum Task {
     Pursuit(pursuit::Pursuit),
     /// No task (a world without a `[task]` section): no observation, no reward, contact metrics only.
     Free,
+}
+
+/// Which way metric `name` is better, where the task says so: `"higher"` for the fractions of a shape
+/// filled (`coverage`, `inside`, `area_coverage`), `"lower"` for collisions and contacts and for
+/// `uniformity` (a variance); `None` for the descriptive ones, whose good direction depends on the team
+/// (pursuit's `catches`, `polarisation`, `milling`, `dispersion`, the nearest prey's angle and distance).
+pub fn metric_better(name: &str) -> Option<&'static str> {
+    match name {
+        "coverage" | "inside" | "area_coverage" => Some("higher"),
+        "reward_collisions" | "contacts" | "wall_contacts" | "uniformity" => Some("lower"),
+        _ => None,
+    }
 }
 
 /// Names of the metrics of a world without a task.
