@@ -187,3 +187,147 @@ fn sysid_finds_planted_zeros_where_only_gains_were_planted() {
         "{lines}"
     );
 }
+
+fn swarmlens(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_swarmlens"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_log_written_by_sim_is_fitted_by_sysid_and_replayed_with_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).display().to_string();
+    let out = swarmlens(&[
+        "sim",
+        "--world",
+        &format!("{DATA}/planted.toml"),
+        "--set",
+        "dynamics.actuator.noise=off",
+        "--controller",
+        "random",
+        "--steps",
+        "2400",
+        "--out",
+        &d("sim"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = std::fs::read_to_string(d("sim/log.csv")).unwrap();
+    let header = log.lines().find(|l| !l.starts_with('#')).unwrap();
+    assert_eq!(header, "t,id,x,y,theta,v,omega");
+    assert_eq!(
+        log.lines().filter(|l| !l.starts_with('#')).count(),
+        1 + 3 * 2401
+    );
+    let out = swarmlens(&[
+        "sysid",
+        "--log",
+        &d("sim/log.csv"),
+        "--robot",
+        "robots/create.urdf",
+        "--horizons",
+        "1,5",
+        "--out",
+        &d("fit"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fit = json(&dir.path().join("fit/fit.json"));
+    let delay = fit["params"]["delay_s"].as_f64().unwrap();
+    assert!(
+        (delay - 0.15).abs() < 0.051,
+        "delay {delay} s, planted 0.15 s"
+    );
+    let lines = std::fs::read_to_string(d("fit/actuator.toml")).unwrap();
+    assert!(lines.contains("[[dynamics.actuator]]") && lines.contains("kind = \"lag\""));
+    let out = swarmlens(&[
+        "replay",
+        "--log",
+        &d("sim/log.csv"),
+        "--robot",
+        "robots/create.urdf",
+        "--params",
+        &d("fit/fit.json"),
+        "--out",
+        &d("replay"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&dir.path().join("replay/replay.json"));
+    let horizons = r["horizons"].as_array().unwrap();
+    let seconds: Vec<f64> = horizons
+        .iter()
+        .map(|h| h["seconds"].as_f64().unwrap())
+        .collect();
+    assert_eq!(seconds, [1.0, 5.0, 30.0]);
+    for h in horizons {
+        for key in [
+            "windows",
+            "median_position_error_m",
+            "p90_position_error_m",
+            "median_heading_error_rad",
+        ] {
+            assert!(h[key].as_f64().is_some(), "{key} missing: {h}");
+        }
+        let e = h["median_position_error_m"].as_f64().unwrap();
+        assert!(
+            e < 0.01,
+            "the fitted model's error {e} m at {} s",
+            h["seconds"]
+        );
+    }
+    assert!(dir.path().join("replay/paths.png").is_file());
+}
+
+#[test]
+fn a_malformed_log_fails_replay_with_exit_2_naming_the_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(
+        &bad,
+        "t,id,x,y,theta,v,omega\n0,a,0,0,0,0,0\n0.1,a,NaN,0,0,0,0\n",
+    )
+    .unwrap();
+    let out = swarmlens(&[
+        "replay",
+        "--log",
+        bad.to_str().unwrap(),
+        "--robot",
+        "robots/create.urdf",
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.csv:3") && err.contains('x'), "{err}");
+    let out = swarmlens(&[
+        "replay",
+        "--log",
+        "tests/data/sysid/planted.toml",
+        "--robot",
+        "robots/prey.urdf",
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

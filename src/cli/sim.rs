@@ -1,4 +1,5 @@
-//! `swarmlens sim`: run a world with controllers, write `trajectory.csv`, `metrics.csv` and `summary.json`.
+//! `swarmlens sim`: run a world with controllers, write `trajectory.csv`, `metrics.csv`, `summary.json` and
+//! `log.csv` (the canonical trajectory log: poses and, for velocity robots, the commands in force).
 
 use crate::control;
 use crate::error::Result;
@@ -110,13 +111,20 @@ pub fn run(a: &SimArgs) -> Result<()> {
     let (mut contact_steps, mut wall_steps) = (0u64, 0u64);
     let mut worst = env.sim().contacts().worst_overlap;
     let mut returns = vec![0.0f64; teams.len()];
+    let mut log =
+        crate::log::Recorder::new((0..n).map(|i| i.to_string()).collect(), env.log_commands());
     let start = std::time::Instant::now();
+    record_poses(&mut log, &env, dt);
     write_rows(&mut traj, &env, dt);
     write_metrics(&mut metrics, &mut env, dt, &vec![0.0; teams.len()]);
     for _ in 0..a.steps {
         control::act_all(&mut ctls, &mut env, &mut actions)?;
         let refs: Vec<&[f32]> = actions.iter().map(|v| v.as_slice()).collect();
         let info = env.step(&refs)?;
+        for i in 0..n {
+            log.command(i, env.requested_velocity(i));
+        }
+        record_poses(&mut log, &env, dt);
         contact_steps += info.contacts.pairs.len() as u64;
         wall_steps += info.contacts.walls.len() as u64;
         worst = worst.max(info.contacts.worst_overlap);
@@ -163,12 +171,27 @@ pub fn run(a: &SimArgs) -> Result<()> {
     create_dir(&a.out)?;
     write_atomic(a.out.join("trajectory.csv"), traj.as_bytes())?;
     write_atomic(a.out.join("metrics.csv"), metrics.as_bytes())?;
+    let log = log.finish(&world.file);
+    write_atomic(a.out.join("log.csv"), crate::log::to_csv(&log)?.as_bytes())?;
     write_atomic_with(a.out.join("summary.json"), |w| {
         serde_json::to_writer_pretty(&mut *w, &summary)?;
         writeln!(w)
     })?;
     println!("{summary}");
     Ok(())
+}
+
+/// Every robot's pose now into the log (its command follows from the next step).
+fn record_poses(log: &mut crate::log::Recorder, env: &Env, dt: f64) {
+    let sim = env.sim();
+    let t = sim.step_count() as f64 * dt;
+    log.poses(
+        t,
+        sim.positions()
+            .iter()
+            .zip(sim.headings())
+            .map(|(p, th)| [p[0], p[1], *th]),
+    );
 }
 
 fn write_rows(csv: &mut String, env: &Env, dt: f64) {
