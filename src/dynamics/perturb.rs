@@ -381,6 +381,23 @@ pub fn apply(world: &World, values: &[(Key, f64)]) -> Result<World> {
     Ok(w)
 }
 
+/// `world` with its actuator model replaced by `entries`: every `[[dynamics.actuator]]` entry but the
+/// wheel `saturation` (a limit of the robot, not of its motor controller) removed, then `entries`
+/// appended in order; the result checked as a world file's would be.
+pub fn with_actuators(world: &World, entries: &[super::ActuatorSpec]) -> Result<World> {
+    let mut w = world.clone();
+    let list = list_mut(&mut w, "actuator");
+    list.retain(|e| is_kind(e, "saturation"));
+    for e in entries {
+        list.push(toml::Value::try_from(e).map_err(|e| {
+            Error::Invalid(format!("{}: an actuator entry: {e}", world.file.display()))
+        })?);
+    }
+    let dynamics = DynamicsSpec::of(&w)?;
+    dynamics.build_actuators(&w)?;
+    Ok(w)
+}
+
 /// Every `gain` entry's values times `v`; every team no entry covers gets one of `v` per channel of its
 /// drive (one entry for every robot when no team is covered and the drives agree on their channels).
 fn scale_gain(w: &mut World, v: f64) {

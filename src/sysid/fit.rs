@@ -293,7 +293,7 @@ fn fit_candidate(
             simplex.push(x);
         }
         let solver = NelderMead::new(simplex)
-            .with_sd_tolerance(1e-10)
+            .with_sd_tolerance(1e-7)
             .map_err(|e| Error::Invalid(format!("sysid: {e}")))?;
         let res = Executor::new(o, solver)
             .configure(|s| s.max_iters(400))

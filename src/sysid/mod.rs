@@ -27,6 +27,7 @@ pub use replay::{HorizonError, Prepared, Replay, ReplayOptions, ReplayReport, Wi
 use crate::dynamics::{ActuatorSpec, BiasSpec, DelaySpec, GainSpec, LagSpec, NoiseSpec};
 use crate::error::{Error, Result};
 use crate::robot::Robot;
+use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -191,4 +192,34 @@ impl Params {
         text.push_str(&body);
         Ok(text)
     }
+}
+
+/// `world` with its actuator model replaced by `params` (noise included) at the world's step: every
+/// actuator entry but the wheel saturation removed, the fitted ones added for every robot
+/// ([`crate::dynamics::perturb::with_actuators`]). Its robots must share one velocity drive and its
+/// limits (the entries are in their action units).
+pub fn fitted_world(world: &World, params: &Params) -> Result<World> {
+    let first = world.populations.first().ok_or_else(|| {
+        Error::input(
+            &world.file,
+            "population",
+            "robot",
+            "the world has no robots",
+        )
+    })?;
+    let robot = &first.robot;
+    if let Some(p) = world
+        .populations
+        .iter()
+        .find(|p| p.robot.drive != robot.drive || p.robot.command_scale() != robot.command_scale())
+    {
+        return Err(Error::input(
+            &world.file,
+            format!("population {:?}", p.spec.name),
+            "robot",
+            "a fitted actuator model needs every robot on one velocity drive with the same limits",
+        ));
+    }
+    let dt = world.spec.physics.dt;
+    crate::dynamics::perturb::with_actuators(world, &params.actuators(robot, dt, true)?)
 }

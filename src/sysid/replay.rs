@@ -338,8 +338,10 @@ impl Replay {
 
     /// The position and heading errors at the end of each window.
     pub fn errors(&self, windows: &[Window], eff: &[Vec<[f64; 3]>]) -> Vec<[f64; 2]> {
+        use rayon::prelude::*;
+        // each window on its own: the same numbers on any number of threads
         windows
-            .iter()
+            .par_iter()
             .map(|&w| {
                 let mut end = [0.0; 3];
                 self.integrate(w, &eff[w.track], |p| end = *p);
