@@ -1160,6 +1160,68 @@ fn set_overrides_a_world_setting_and_names_a_bad_key() {
 }
 
 #[test]
+fn bench_rapier_measures_the_bare_engine_and_sim_and_env_their_ratio_to_it() {
+    let lines = |what: &str| {
+        let o = swarmlens(&[
+            "bench",
+            "--what",
+            what,
+            "--world",
+            "worlds/pursuit_open.toml",
+            "--world",
+            "worlds/star_assembly.toml",
+            "--steps",
+            "4",
+            "--threads",
+            "1",
+            "--envs-per-thread",
+            "2",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let positive = |line: &serde_json::Value, key: &str| {
+        let x = line[key].as_f64();
+        assert!(x.is_some_and(|x| x.is_finite() && x > 0.0), "{key}: {line}");
+    };
+    // the torus and the walled arena, one environment and a batch of two each
+    let bare = lines("rapier");
+    assert_eq!(bare.len(), 4);
+    for (line, (agents, envs)) in bare.iter().zip([(53, 1), (53, 2), (30, 1), (30, 2)]) {
+        assert_eq!(line["what"], "rapier");
+        assert_eq!(
+            (line["agents"].as_u64(), line["envs"].as_u64()),
+            (Some(agents), Some(envs))
+        );
+        assert_eq!(line["steps"], 4);
+        positive(line, "agent_steps_per_s");
+        positive(line, "ms_per_step");
+        assert!(line["world_hash"].as_str().is_some_and(|h| h.len() == 64));
+    }
+    for what in ["sim", "env"] {
+        let measured = lines(what);
+        assert_eq!(measured.len(), 4);
+        for (line, b) in measured.iter().zip(&bare) {
+            assert_eq!(line["what"], what);
+            assert_eq!(line["world_hash"], b["world_hash"]);
+            for key in [
+                "agent_steps_per_s",
+                "rapier_agent_steps_per_s",
+                "ratio_to_rapier",
+            ] {
+                positive(line, key);
+            }
+            let ratio = line["agent_steps_per_s"].as_f64().unwrap()
+                / line["rapier_agent_steps_per_s"].as_f64().unwrap();
+            assert!((line["ratio_to_rapier"].as_f64().unwrap() / ratio - 1.0).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
 fn bench_repeat_runs_the_measurement_again_with_the_same_keys() {
     let run = |repeat: &str| {
         let o = swarmlens(&[
@@ -1193,6 +1255,8 @@ fn bench_repeat_runs_the_measurement_again_with_the_same_keys() {
             "agent_steps_per_s",
             "agents",
             "envs",
+            "rapier_agent_steps_per_s",
+            "ratio_to_rapier",
             "set",
             "steps",
             "threads",

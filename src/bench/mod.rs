@@ -9,6 +9,8 @@
 //! - [`sim`]: the bare simulation (random actions, no observations), one environment on one thread and a
 //!   batch on every core;
 //! - [`env`]: the same with every team's observations and rewards;
+//! - [`rapier`]: the Rapier world of the same worlds stepped bare, the engine's share of the two above
+//!   (whose records carry it as `rapier_agent_steps_per_s` and `ratio_to_rapier`);
 //! - [`train`]: rollouts and gradient updates of every shipped training config;
 //! - [`arm`]: a 200 x 200 Agent Response Map (`arm`: an actor's channel; `critic-arm`: the critic);
 //! - [`controllers`]: each controller's cost per agent-step next to the physics;
@@ -20,6 +22,7 @@
 pub mod arm;
 pub mod controllers;
 pub mod env;
+pub mod rapier;
 pub mod shap;
 pub mod sim;
 pub mod train;
@@ -34,6 +37,8 @@ pub enum Measurement {
     Sim,
     /// The task environment with observations and rewards ([`env`]).
     Env,
+    /// The bare Rapier world of the same worlds ([`rapier`]).
+    Rapier,
     /// Training throughput of the shipped configs ([`train`]).
     Train,
     /// An actor's ARM ([`arm`]).
@@ -48,9 +53,10 @@ pub enum Measurement {
 
 impl Measurement {
     /// Every measurement, in the order `--help` lists them.
-    pub const ALL: [Measurement; 7] = [
+    pub const ALL: [Measurement; 8] = [
         Measurement::Sim,
         Measurement::Env,
+        Measurement::Rapier,
         Measurement::Train,
         Measurement::Arm,
         Measurement::CriticArm,
@@ -63,6 +69,7 @@ impl Measurement {
         match self {
             Measurement::Sim => "sim",
             Measurement::Env => "env",
+            Measurement::Rapier => "rapier",
             Measurement::Train => "train",
             Measurement::Arm => "arm",
             Measurement::CriticArm => "critic-arm",
@@ -91,15 +98,15 @@ impl Measurement {
 pub struct BenchOptions {
     /// The measurement.
     pub what: Measurement,
-    /// World files (`sim`, `env`, `controllers`; empty: the measurement's default worlds).
+    /// World files (`sim`, `env`, `rapier`, `controllers`; empty: the measurement's default worlds).
     pub worlds: Vec<PathBuf>,
     /// `KEY=VALUE` overrides of every world measured ([`crate::world::World::load_with`]).
     pub set: Vec<String>,
     /// Steps per environment (`train`: the most gradient updates timed).
     pub steps: u64,
-    /// Threads of the batched `sim` and `env` measurement.
+    /// Threads of the batched `sim`, `env` and `rapier` measurement.
     pub threads: usize,
-    /// Environments per thread in the batched `sim` and `env` measurement.
+    /// Environments per thread in the batched `sim`, `env` and `rapier` measurement.
     pub envs_per_thread: usize,
     /// `shap`: the stored reference (default: `tests/data/shap_reference`).
     pub reference: Option<PathBuf>,
@@ -131,7 +138,7 @@ impl BenchOptions {
 pub fn run(opts: &BenchOptions, emit: &mut dyn FnMut(serde_json::Value)) -> Result<()> {
     for _ in 0..opts.repeat {
         match opts.what {
-            Measurement::Sim | Measurement::Env => sim::run(opts, emit)?,
+            Measurement::Sim | Measurement::Env | Measurement::Rapier => sim::run(opts, emit)?,
             Measurement::Train => train::run(opts.steps, emit)?,
             Measurement::Arm => arm::run(arm::ArmCase::Actor, &opts.set, emit)?,
             Measurement::CriticArm => arm::run(arm::ArmCase::Critic, &opts.set, emit)?,

@@ -54,6 +54,10 @@ pub enum What {
     Sim,
     /// The same with every team's observations and rewards.
     Env,
+    /// The bare Rapier world of the same worlds (same bodies, walls and integration parameters, random
+    /// forces, nothing else): the engine's own agent-steps per second and ms per step. `sim` and `env`
+    /// measure it too and print their ratio to it.
+    Rapier,
     /// Rollouts and gradient updates per second of every shipped training config.
     Train,
     /// A 200 x 200 Agent Response Map of an actor's action channel.
@@ -72,6 +76,7 @@ impl What {
         match self {
             What::Sim => Measurement::Sim,
             What::Env => Measurement::Env,
+            What::Rapier => Measurement::Rapier,
             What::Train => Measurement::Train,
             What::Arm => Measurement::Arm,
             What::CriticArm => Measurement::CriticArm,

@@ -111,89 +111,17 @@ impl Sim {
 
     /// A simulation of `world` starting from `state` (e.g. a snapshot of another run).
     pub fn from_state(world: &World, state: SimState) -> Result<Sim> {
-        let mut agents = Vec::new();
-        for (pi, p) in world.populations.iter().enumerate() {
-            for _ in 0..p.spec.count {
-                agents.push(AgentInfo {
-                    team: p.team,
-                    population: pi,
-                    robot: p.robot,
-                });
-            }
-        }
-        let n = agents.len();
-        if state.positions.len() != n || state.velocities.len() != n || state.headings.len() != n {
-            return Err(Error::Invalid(format!(
-                "state has {} positions, {} velocities, {} headings for a world of {n} robots",
-                state.positions.len(),
-                state.velocities.len(),
-                state.headings.len()
-            )));
-        }
-        let ph = world.spec.physics.clone();
-        let mut pw = PhysicsWorld::new();
-        pw.gravity = Vector::ZERO;
-        let ip = &mut pw.integration_parameters;
-        ip.dt = (ph.dt / ph.substeps as f64) as Real;
-        ip.normalized_prediction_distance = ph.prediction_distance as Real;
-        ip.num_solver_iterations = ph.solver_iterations;
-        ip.contact_softness = SpringCoefficients::new(
-            ph.contact_natural_frequency as Real,
-            ph.contact_damping_ratio as Real,
-        );
-        ip.static_contact_softness = SpringCoefficients::new(
-            ph.wall_natural_frequency as Real,
-            ph.wall_damping_ratio as Real,
-        );
-        ip.normalized_max_corrective_velocity = ph.max_corrective_velocity as Real;
-
-        let arena = world.arena();
+        let RapierScene {
+            pw,
+            agents,
+            bodies,
+            seam,
+        } = RapierScene::build(world, &state)?;
         let max_radius = agents.iter().map(|a| a.robot.radius).fold(0.0, f64::max);
-        if let Arena::Walled { half_width } = arena {
-            add_walls(&mut pw, half_width, &ph);
-        }
-        let mut bodies = Vec::with_capacity(n);
-        for (i, a) in agents.iter().enumerate() {
-            let p = state.positions[i];
-            let v = state.velocities[i];
-            if !(p.iter().chain(v.iter()).all(|x| x.is_finite()) && state.headings[i].is_finite()) {
-                return Err(Error::Invalid(format!("state of robot {i} is not finite")));
-            }
-            let body = RigidBodyBuilder::dynamic()
-                .translation(Vector::new(p[0] as Real, p[1] as Real))
-                .linvel(Vector::new(v[0] as Real, v[1] as Real))
-                .lock_rotations()
-                .can_sleep(false)
-                .user_data(i as u128);
-            let h = pw.insert_body(body);
-            let col = ColliderBuilder::ball(a.robot.radius as Real)
-                .mass(a.robot.mass as Real)
-                .friction(ph.friction as Real)
-                .restitution(ph.restitution as Real)
-                .collision_groups(InteractionGroups::new(
-                    G_ROBOT,
-                    G_ROBOT | G_IMAGE | G_WALL,
-                    InteractionTestMode::And,
-                ))
-                .user_data(i as u128);
-            pw.insert_collider(col, Some(h));
-            bodies.push(h);
-        }
-        let seam = match arena {
-            Arena::Torus { size } => {
-                let max_speed = agents.iter().map(|a| a.robot.max_speed).fold(0.0, f64::max);
-                let margin =
-                    2.0 * max_radius + ph.prediction_distance + 4.0 * max_speed * ph.dt + 0.01;
-                Some(torus::Seam::new(
-                    &mut pw, &bodies, &agents, size, margin, &ph,
-                ))
-            }
-            Arena::Walled { .. } | Arena::Open { .. } => None,
-        };
         let mut sim = Sim {
             pw,
-            arena,
-            physics: ph,
+            arena: world.arena(),
+            physics: world.spec.physics.clone(),
             agents,
             bodies,
             seam,
@@ -202,9 +130,6 @@ impl Sim {
             seam_crossings: 0,
             max_radius,
         };
-        if let Some(seam) = &mut sim.seam {
-            seam.update(&mut sim.pw, &sim.state.positions);
-        }
         sim.contacts = sim.find_contacts();
         Ok(sim)
     }
@@ -444,6 +369,113 @@ impl Sim {
     /// The underlying Rapier world (read-only), e.g. for queries.
     pub fn physics_world(&self) -> &PhysicsWorld {
         &self.pw
+    }
+}
+
+/// The Rapier objects of a simulation as [`Sim::new`] builds them, and nothing else: the world with its
+/// integration parameters, one dynamic disc per robot (radius, mass, friction, restitution, rotations
+/// locked, never asleep), the walls of a walled arena and, on a torus, the seam's image colliders,
+/// enabled for the starting positions. [`Sim`] steps one of these with its drives, read-back and
+/// contacts around it; `bench --what rapier` steps one bare.
+pub struct RapierScene {
+    /// The Rapier world.
+    pub pw: PhysicsWorld,
+    /// Every agent's team, population and robot values, in body order.
+    pub agents: Vec<AgentInfo>,
+    /// One body per agent.
+    pub bodies: Vec<RigidBodyHandle>,
+    seam: Option<torus::Seam>,
+}
+
+impl RapierScene {
+    /// The Rapier objects of `world` with its robots at `state`; an error when `state` does not hold one
+    /// finite entry per robot.
+    pub fn build(world: &World, state: &SimState) -> Result<RapierScene> {
+        let mut agents = Vec::new();
+        for (pi, p) in world.populations.iter().enumerate() {
+            for _ in 0..p.spec.count {
+                agents.push(AgentInfo {
+                    team: p.team,
+                    population: pi,
+                    robot: p.robot,
+                });
+            }
+        }
+        let n = agents.len();
+        if state.positions.len() != n || state.velocities.len() != n || state.headings.len() != n {
+            return Err(Error::Invalid(format!(
+                "state has {} positions, {} velocities, {} headings for a world of {n} robots",
+                state.positions.len(),
+                state.velocities.len(),
+                state.headings.len()
+            )));
+        }
+        let ph = &world.spec.physics;
+        let mut pw = PhysicsWorld::new();
+        pw.gravity = Vector::ZERO;
+        let ip = &mut pw.integration_parameters;
+        ip.dt = (ph.dt / ph.substeps as f64) as Real;
+        ip.normalized_prediction_distance = ph.prediction_distance as Real;
+        ip.num_solver_iterations = ph.solver_iterations;
+        ip.contact_softness = SpringCoefficients::new(
+            ph.contact_natural_frequency as Real,
+            ph.contact_damping_ratio as Real,
+        );
+        ip.static_contact_softness = SpringCoefficients::new(
+            ph.wall_natural_frequency as Real,
+            ph.wall_damping_ratio as Real,
+        );
+        ip.normalized_max_corrective_velocity = ph.max_corrective_velocity as Real;
+
+        let arena = world.arena();
+        let max_radius = agents.iter().map(|a| a.robot.radius).fold(0.0, f64::max);
+        if let Arena::Walled { half_width } = arena {
+            add_walls(&mut pw, half_width, ph);
+        }
+        let mut bodies = Vec::with_capacity(n);
+        for (i, a) in agents.iter().enumerate() {
+            let p = state.positions[i];
+            let v = state.velocities[i];
+            if !(p.iter().chain(v.iter()).all(|x| x.is_finite()) && state.headings[i].is_finite()) {
+                return Err(Error::Invalid(format!("state of robot {i} is not finite")));
+            }
+            let body = RigidBodyBuilder::dynamic()
+                .translation(Vector::new(p[0] as Real, p[1] as Real))
+                .linvel(Vector::new(v[0] as Real, v[1] as Real))
+                .lock_rotations()
+                .can_sleep(false)
+                .user_data(i as u128);
+            let h = pw.insert_body(body);
+            let col = ColliderBuilder::ball(a.robot.radius as Real)
+                .mass(a.robot.mass as Real)
+                .friction(ph.friction as Real)
+                .restitution(ph.restitution as Real)
+                .collision_groups(InteractionGroups::new(
+                    G_ROBOT,
+                    G_ROBOT | G_IMAGE | G_WALL,
+                    InteractionTestMode::And,
+                ))
+                .user_data(i as u128);
+            pw.insert_collider(col, Some(h));
+            bodies.push(h);
+        }
+        let seam = match arena {
+            Arena::Torus { size } => {
+                let max_speed = agents.iter().map(|a| a.robot.max_speed).fold(0.0, f64::max);
+                let margin =
+                    2.0 * max_radius + ph.prediction_distance + 4.0 * max_speed * ph.dt + 0.01;
+                let mut seam = torus::Seam::new(&mut pw, &bodies, &agents, size, margin, ph);
+                seam.update(&mut pw, &state.positions);
+                Some(seam)
+            }
+            Arena::Walled { .. } | Arena::Open { .. } => None,
+        };
+        Ok(RapierScene {
+            pw,
+            agents,
+            bodies,
+            seam,
+        })
     }
 }
 
