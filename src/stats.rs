@@ -75,6 +75,23 @@ pub fn sig(x: f64, digits: usize) -> String {
     s
 }
 
+/// The `q` quantile (0 to 1) of `values` by linear interpolation between order statistics (numpy's
+/// default); NaN for no values. NaNs sort last.
+pub fn quantile(values: &[f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+    let (lo, frac) = (pos.floor() as usize, pos.fract());
+    if lo + 1 < v.len() {
+        v[lo] + (v[lo + 1] - v[lo]) * frac
+    } else {
+        v[lo]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,22 +116,5 @@ mod tests {
         );
         // scipy.stats.t.ppf(0.975, 60) = 2.0003
         assert!((t975(60) - 2.0003).abs() < 2e-3);
-    }
-}
-
-/// The `q` quantile (0 to 1) of `values` by linear interpolation between order statistics (numpy's
-/// default); NaN for no values. NaNs sort last.
-pub fn quantile(values: &[f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
-    let (lo, frac) = (pos.floor() as usize, pos.fract());
-    if lo + 1 < v.len() {
-        v[lo] + (v[lo + 1] - v[lo]) * frac
-    } else {
-        v[lo]
     }
 }

@@ -209,7 +209,7 @@ fn parse_slice(text: &str) -> Result<(f64, f64)> {
         a.trim().parse().map_err(|_| bad())?,
         b.trim().parse().map_err(|_| bad())?,
     );
-    if !(0.0..1.0).contains(&a) || !(a < b && b <= 1.0) {
+    if !((0.0..1.0).contains(&a) && a < b && b <= 1.0) {
         return Err(bad());
     }
     Ok((a, b))

@@ -325,8 +325,8 @@ fn fit_candidate(
             .into_iter()
             .flatten()
         {
-            if !memo.contains_key(&next) {
-                memo.insert(next, solve(next)?);
+            if let std::collections::btree_map::Entry::Vacant(e) = memo.entry(next) {
+                e.insert(solve(next)?);
             }
             if memo[&next].0 < memo[&at].0 {
                 at = next;

@@ -35,6 +35,7 @@ pub struct NoiseEstimate {
 }
 
 /// Estimate the noise of `params` on `slice` of `replay`'s tracks.
+#[allow(clippy::needless_range_loop)] // j indexes the poses, their measured flags and eff alike
 pub fn estimate_noise(
     replay: &Replay,
     params: &Params,
@@ -167,6 +168,7 @@ fn fit_variance(points: &[(f64, f64)]) -> [f64; 3] {
 }
 
 /// Solve the `n x n` system `a x = b` (n <= 3) by Gaussian elimination with partial pivoting.
+#[allow(clippy::needless_range_loop)] // Gaussian elimination reads clearest with row and column indices
 fn solve(a: &[[f64; 3]; 3], b: &[f64; 3], n: usize) -> Option<[f64; 3]> {
     let (mut m, mut r) = (*a, *b);
     for col in 0..n {

@@ -259,7 +259,7 @@ impl Replay {
         let agents = [AgentInfo {
             team: 0,
             population: 0,
-            robot: self.robot.clone(),
+            robot: self.robot,
         }];
         let n = self.robot.drive.channels();
         let mut out = Vec::with_capacity(self.tracks.len());
@@ -408,6 +408,7 @@ impl Replay {
 
     /// Up to `count` windows of `horizon` s per track, spread over the slice, with their real and
     /// simulated paths (for the figure).
+    #[allow(clippy::needless_range_loop)] // k is the track index of the windows and of eff alike
     pub fn paths(
         &self,
         params: &Params,
