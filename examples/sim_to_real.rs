@@ -122,7 +122,7 @@ fn run(a: &Args) -> Result<()> {
             issues: Vec::new(),
             ..all.clone()
         };
-        let replay = Replay::new(&one, &spec.name, robot.clone(), None, 0.5)?;
+        let replay = Replay::new(&one, &spec.name, robot, None, 0.5)?;
         let fit_opts = FitOptions {
             replay: ReplayOptions {
                 slice: (0.0, 0.5),
@@ -154,7 +154,7 @@ fn run(a: &Args) -> Result<()> {
     }
     report.insert("held_out".into(), held_out.into());
     // 2. one model for every robot, fitted on the whole logs
-    let replay = Replay::new(&all, &spec.name, robot.clone(), None, 0.5)?;
+    let replay = Replay::new(&all, &spec.name, robot, None, 0.5)?;
     let fit = sysid::fit(&replay, &FitOptions::default(), |_| ())?;
     let p = &fit.params;
     println!(

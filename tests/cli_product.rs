@@ -458,6 +458,7 @@ fn every_example_runs_from_another_directory_and_takes_help() {
         "pursuit_walled",
         "critic_spacing",
         "packing_bound",
+        "sim_to_real",
     ] {
         let help = run(name, &["--help"]);
         assert!(
@@ -501,4 +502,58 @@ fn every_example_runs_from_another_directory_and_takes_help() {
     assert!(out.contains("Q(away) > Q(toward)"), "{out}");
     let out = run("packing_bound", &["--moves", "2000", "--drops", "2"]);
     assert_eq!(out.matches("random sequential drops").count(), 3, "{out}");
+    // sim_to_real on a log that sim wrote of Creates under a planted actuator model
+    let world = root.join("tests/data/sysid/planted.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmlens"))
+        .args([
+            "sim",
+            "--world",
+            world.to_str().unwrap(),
+            "--controller",
+            "random",
+        ])
+        .args([
+            "--set",
+            "dynamics.actuator.noise=off",
+            "--steps",
+            "5000",
+            "--out",
+            "planted",
+        ])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", err(&o));
+    let out = run(
+        "sim_to_real",
+        &[
+            "--logs",
+            "planted/log.csv",
+            "--episodes",
+            "2",
+            "--steps",
+            "20",
+            "--out",
+            "s2r",
+        ],
+    );
+    assert!(out.matches(" s ").count() >= 9, "{out}");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("s2r/sim_to_real.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["held_out"].as_array().unwrap().len(), 3);
+    let delay = report["fit"]["params"]["delay_s"].as_f64().unwrap();
+    assert!(
+        (delay - 0.15).abs() < 0.051,
+        "delay {delay} s, planted 0.15 s"
+    );
+    assert!(
+        report["metrics"]["coverage"]["change"].as_f64().is_some(),
+        "{report}"
+    );
+    assert!(report["world_lines"]
+        .as_str()
+        .unwrap()
+        .contains("kind = \"delay\""));
 }
