@@ -33,7 +33,7 @@ pub fn paths_figure(paths: &[WindowPath], horizon: f64, what: &str) -> Figure {
         let robot = ids.iter().position(|i| *i == p.id).unwrap_or(0);
         let mut sim = Series::new(
             if first {
-                format!("replayed, robot {}", p.id)
+                format!("replayed ({})", p.id)
             } else {
                 String::new()
             },
