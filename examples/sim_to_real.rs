@@ -8,9 +8,9 @@
 //! first half of its log (`swarmlens sysid`) and replayed on the second half with the fitted and the
 //! nominal model (`swarmlens replay`); all robots are then fitted together on their whole logs, and that
 //! model, noise included, replaces the world's actuator entries. Defaults: the iRobot Create
-//! (`robots/create.urdf`), the GRITSbot assembly policy (`models/gritsbot_assembly`) in the Create world
-//! (`worlds/create_assembly.toml`, scaled to the robot's size), 10 episodes, output in
-//! `runs/sim_to_real/`.
+//! (`robots/create.urdf`), the GRITSbot assembly policy (`models/gritsbot_assembly`) in the Robotarium
+//! world with the Create swapped in ([`CREATE_SETS`]) and the world scaled to its size (`--scale-world`),
+//! 10 episodes, output in `runs/sim_to_real/`.
 use std::path::{Path, PathBuf};
 use swarmlens::error::{Error, Result};
 use swarmlens::eval::{run_episodes_in, EvalOptions};
@@ -30,12 +30,26 @@ Options:
   --logs PATH      a folder of MRCLAM files or one log file (canonical CSV, OptiTrack, MCAP)
   --robot URDF     the robot the logs are of (default: the repository's robots/create.urdf)
   --model DIR      the policy to evaluate (default: models/gritsbot_assembly)
-  --world FILE     the world to evaluate it in (default: worlds/create_assembly.toml, with --scale-world)
+  --world FILE     the world to evaluate it in (default: worlds/robotarium.toml with the Create swapped in,
+                   scaled by the radius ratio)
+  --set KEY=VALUE  a world setting (repeatable; given with --world, it replaces the Create swap)
   --episodes K     episodes per world (default: 10)
   --steps N        steps per episode (default: the task's)
   --out DIR        output folder (default: runs/sim_to_real)
   -h, --help       print this help
 ";
+
+/// The default world's robots swapped for the Create: the URDF, and the `si_to_uni` map's force and
+/// projection distance at the Create's size (1 m/s^2 at full action on its 2.5 kg, the GRITSbot's 0.05 m
+/// times the radius ratio 3).
+const CREATE_SETS: [&str; 6] = [
+    "population.0.robot=../robots/create.urdf",
+    "population.1.robot=../robots/create.urdf",
+    "population.0.overrides.max_force=2.5",
+    "population.1.overrides.max_force=2.5",
+    "population.0.overrides.projection_distance=0.15",
+    "population.1.overrides.projection_distance=0.15",
+];
 
 /// A path of the repository, wherever the example is run from.
 fn repo(path: &str) -> PathBuf {
@@ -47,6 +61,7 @@ struct Args {
     robot: PathBuf,
     model: PathBuf,
     world: PathBuf,
+    sets: Vec<String>,
     episodes: u64,
     steps: Option<u64>,
     out: PathBuf,
@@ -57,12 +72,14 @@ fn parse() -> std::result::Result<Option<Args>, String> {
         logs: PathBuf::new(),
         robot: repo("robots/create.urdf"),
         model: repo("models/gritsbot_assembly"),
-        world: repo("worlds/create_assembly.toml"),
+        world: repo("worlds/robotarium.toml"),
+        sets: Vec::new(),
         episodes: 10,
         steps: None,
         out: PathBuf::from("runs/sim_to_real"),
     };
     let mut it = std::env::args().skip(1);
+    let mut world_given = false;
     while let Some(flag) = it.next() {
         if flag == "--help" || flag == "-h" {
             return Ok(None);
@@ -80,12 +97,19 @@ fn parse() -> std::result::Result<Option<Args>, String> {
             "--logs" => a.logs = value.into(),
             "--robot" => a.robot = value.into(),
             "--model" => a.model = value.into(),
-            "--world" => a.world = value.into(),
+            "--world" => {
+                a.world = value.into();
+                world_given = true;
+            }
+            "--set" => a.sets.push(value),
             "--episodes" => a.episodes = number(&value)?,
             "--steps" => a.steps = Some(number(&value)?),
             "--out" => a.out = value.into(),
             _ => return Err(format!("{flag}: unknown argument (see --help)")),
         }
+    }
+    if !world_given && a.sets.is_empty() {
+        a.sets = CREATE_SETS.iter().map(|s| s.to_string()).collect();
     }
     if a.logs.as_os_str().is_empty() {
         return Err("--logs: required (a folder of logs or a log file; see --help)".into());
@@ -176,7 +200,7 @@ fn run(a: &Args) -> Result<()> {
     let model = Model::load(&a.model)?;
     let card = DeployCard::of(&model)?;
     let scale = !card.robots.is_empty();
-    let deployed = load_world_scaled(Some(&card), Some(&a.world), &[], false, scale)?;
+    let deployed = load_world_scaled(Some(&card), Some(&a.world), &a.sets, false, scale)?;
     let nominal_world = deployed.world;
     let fitted_world = sysid::fitted_world(&nominal_world, p)?;
     let mut o = EvalOptions::new(&a.world);
