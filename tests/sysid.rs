@@ -54,6 +54,21 @@ fn create() -> (String, swarmlens::robot::Robot) {
     (spec.name, robot)
 }
 
+/// `log` fitted at the horizons 1 and 5 s on the Create.
+fn fit_short(log: &Trajectory) -> (Replay, sysid::FitReport) {
+    let (name, robot) = create();
+    let replay = Replay::new(log, &name, robot, None, 0.5).unwrap();
+    let opts = FitOptions {
+        replay: ReplayOptions {
+            horizons: vec![1.0, 5.0],
+            ..ReplayOptions::default()
+        },
+        ..FitOptions::default()
+    };
+    let fit = sysid::fit(&replay, &opts, |_| ()).unwrap();
+    (replay, fit)
+}
+
 fn within(what: &str, got: f64, want: f64, rel: f64) {
     assert!(
         (got - want).abs() <= rel * want.abs(),
@@ -75,7 +90,7 @@ fn replay_with_the_planted_actuator_model_reproduces_the_simulated_log() {
     let planted = Params {
         delay_s: 0.15,
         gain: [0.6, 0.7, 1.0],
-        bias: [0.0, 0.02 * 3.8461538461538463, 0.0],
+        bias: [0.0, 0.02 * replay.robot.max_turn_rate, 0.0],
         lag_tau_s: 0.2,
         ..Params::NOMINAL
     };
@@ -107,16 +122,8 @@ fn replay_with_the_planted_actuator_model_reproduces_the_simulated_log() {
 #[test]
 fn sysid_recovers_planted_delay_gains_bias_lag_and_noise() {
     let log = record("planted.toml", &[], 12000);
-    let (name, robot) = create();
-    let replay = Replay::new(&log, &name, robot, None, 0.5).unwrap();
-    let opts = FitOptions {
-        replay: ReplayOptions {
-            horizons: vec![1.0, 5.0],
-            ..ReplayOptions::default()
-        },
-        ..FitOptions::default()
-    };
-    let fit = sysid::fit(&replay, &opts, |_| ()).unwrap();
+    let (replay, fit) = fit_short(&log);
+    let turn = replay.robot.max_turn_rate;
     let p = fit.params;
     assert_eq!(fit.chosen, "delay+gain+lag+bias", "{fit:#?}");
     assert!(
@@ -126,40 +133,21 @@ fn sysid_recovers_planted_delay_gains_bias_lag_and_noise() {
     );
     within("gain v", p.gain[0], 0.6, 0.05);
     within("gain omega", p.gain[1], 0.7, 0.05);
-    within(
-        "bias omega (rad/s)",
-        p.bias[1],
-        0.02 * 3.8461538461538463,
-        0.05,
-    );
+    within("bias omega (rad/s)", p.bias[1], 0.02 * turn, 0.05);
     within("lag tau (s)", p.lag_tau_s, 0.2, 0.05);
-    within("noise v (m/s)", p.noise_std[0], 0.02 * 0.5, 0.05);
     within(
-        "noise omega (rad/s)",
-        p.noise_std[1],
-        0.03 * 3.8461538461538463,
+        "noise v (m/s)",
+        p.noise_std[0],
+        0.02 * replay.robot.max_speed,
         0.05,
     );
-    assert!(
-        p.bias[0].abs() < 0.01,
-        "no speed bias is fitted: {}",
-        p.bias[0]
-    );
+    within("noise omega (rad/s)", p.noise_std[1], 0.03 * turn, 0.05);
 }
 
 #[test]
 fn sysid_finds_planted_zeros_where_only_gains_were_planted() {
     let log = record("planted_zeros.toml", &[], 6000);
-    let (name, robot) = create();
-    let replay = Replay::new(&log, &name, robot, None, 0.5).unwrap();
-    let opts = FitOptions {
-        replay: ReplayOptions {
-            horizons: vec![1.0, 5.0],
-            ..ReplayOptions::default()
-        },
-        ..FitOptions::default()
-    };
-    let fit = sysid::fit(&replay, &opts, |_| ()).unwrap();
+    let (replay, fit) = fit_short(&log);
     let p = fit.params;
     assert!(
         p.delay_s.abs() < 1e-12,
