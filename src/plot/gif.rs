@@ -96,18 +96,7 @@ impl GifWriter {
                 path.display()
             )));
         };
-        root.fill(&WHITE).map_err(draw_err(path))?;
-        let body = if frame.caption.is_empty() {
-            root.clone()
-        } else {
-            root.titled(&frame.caption, ("sans-serif", 18))
-                .map_err(draw_err(path))?
-        };
-        let e = &self.extent;
-        let mut chart = overlay::arena_chart(&body, e, "x (m)", "y (m)", path)?;
-        chart.plotting_area().fill(&ARENA).map_err(draw_err(path))?;
-        overlay::draw_outline(&mut chart, e, &frame.outline, path)?;
-        overlay::draw_markers(&chart, e, &frame.markers, path)?;
+        draw_frame(root, &self.extent, frame, path)?;
         root.present().map_err(draw_err(path))?;
         self.frames += 1;
         Ok(())
@@ -138,6 +127,37 @@ impl GifWriter {
         })();
         result.map_err(|e| Error::io(&path, e))
     }
+}
+
+/// One frame drawn at `size` pixels (width, height) as RGB bytes, row-major from the top-left: what a
+/// [`GifWriter`] appends, for a caller that shows frames itself (a Python environment's `render`).
+pub fn render_rgb(frame: &Frame, extent: Extent, size: (u32, u32)) -> Result<Vec<u8>> {
+    let path = Path::new("frame");
+    check_size(path, size)?;
+    extent.check(path)?;
+    font::register()?;
+    let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw_frame(&root, &extent, frame, path)?;
+        root.present().map_err(draw_err(path))?;
+    }
+    Ok(buf)
+}
+
+/// `frame` over `extent` on `root`: the caption, the arena, the outline and the agents.
+fn draw_frame(root: &super::Canvas, e: &Extent, frame: &Frame, path: &Path) -> Result<()> {
+    root.fill(&WHITE).map_err(draw_err(path))?;
+    let body = if frame.caption.is_empty() {
+        root.clone()
+    } else {
+        root.titled(&frame.caption, ("sans-serif", 18))
+            .map_err(draw_err(path))?
+    };
+    let mut chart = overlay::arena_chart(&body, e, "x (m)", "y (m)", path)?;
+    chart.plotting_area().fill(&ARENA).map_err(draw_err(path))?;
+    overlay::draw_outline(&mut chart, e, &frame.outline, path)?;
+    overlay::draw_markers(&chart, e, &frame.markers, path)
 }
 
 impl Drop for GifWriter {

@@ -36,7 +36,7 @@ pub use bars::{bar_chart, BarChart};
 pub use colour::{tick_label, ColourScale};
 pub use contour::{contour_lines, ContourLine};
 pub use figure::{draw, with_unit, Drawn, Figure};
-pub use gif::{Frame, GifWriter};
+pub use gif::{render_rgb, Frame, GifWriter};
 pub use heatmap::{heatmap, HeatMap};
 pub use legend::{Glyph, LegendEntry};
 pub use overlay::{square_walls, Extent, Marker, MarkerKind, Segment};
