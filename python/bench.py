@@ -22,7 +22,10 @@ import time
 
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parent
+# the installed package, not its source folder beside this script (which lacks the built extension)
+sys.path = [p for p in sys.path if pathlib.Path(p or ".").resolve() != HERE]
 WORLD = "worlds/pursuit_open.toml"
 AGENTS = 53
 

@@ -477,6 +477,9 @@ struct Slot {
     controllers: Vec<Option<Box<dyn Controller>>>,
     actions: Vec<Vec<f32>>,
     obs: Vec<f32>,
+    /// The last observations and metrics of the episode that ended at the last step (empty otherwise).
+    final_obs: Vec<f32>,
+    final_metrics: Vec<f64>,
 }
 
 /// What a [`NativeVecEnv`] is made of.
@@ -573,6 +576,8 @@ impl NativeVecEnv {
                 controllers,
                 actions: vec![Vec::new(); probe.team_names().len()],
                 obs: Vec::new(),
+                final_obs: Vec::new(),
+                final_metrics: Vec::new(),
             });
         }
         Ok(NativeVecEnv {
@@ -716,8 +721,6 @@ impl NativeVecEnv {
                 .collect();
             let mut obs = vec![0.0f32; envs * agents * d];
             let mut rewards = vec![0.0f32; envs * agents];
-            let mut final_obs = vec![0.0f32; envs * agents * d];
-            let mut final_metrics = vec![0.0f64; envs * m];
             let mut dones = vec![false; envs];
             let Batch {
                 slots,
@@ -732,17 +735,19 @@ impl NativeVecEnv {
                     .zip(acts.par_chunks(agents * w))
                     .zip(obs.par_chunks_mut(agents * d))
                     .zip(rewards.par_chunks_mut(agents))
-                    .zip(final_obs.par_chunks_mut(agents * d))
-                    .zip(final_metrics.par_chunks_mut(m.max(1)))
                     .zip(dones.par_iter_mut())
                     .zip(next_seeds)
-                    .try_for_each(|(((((((slot, a), o), r), fo), fm), done), next)| {
+                    .try_for_each(|(((((slot, a), o), r), done), next)| {
                         step_slot(slot, driven, a, w, r)?;
+                        slot.final_obs.clear();
+                        slot.final_metrics.clear();
                         if slot.env.done() {
                             *done = true;
-                            observe_driven(slot, driven, fo);
-                            let metrics = slot.env.metrics();
-                            fm[..metrics.len()].copy_from_slice(&metrics);
+                            let mut fo = std::mem::take(&mut slot.final_obs);
+                            fo.resize(agents * d, 0.0);
+                            observe_driven(slot, driven, &mut fo);
+                            slot.final_obs = fo;
+                            slot.final_metrics = slot.env.metrics();
                             slot.episode += 1;
                             slot.env.reset(next)?;
                         }
@@ -750,6 +755,20 @@ impl NativeVecEnv {
                         Ok::<_, Error>(())
                     })
             })?;
+            // the ended episodes' last observations and metrics, zeros for the others (only when one ended)
+            let (mut final_obs, mut final_metrics) = (Vec::new(), Vec::new());
+            if dones.iter().any(|&x| x) {
+                final_obs = vec![0.0f32; envs * agents * d];
+                final_metrics = vec![0.0f64; envs * m];
+                for (e, slot) in slots.iter().enumerate() {
+                    if dones[e] {
+                        final_obs[e * agents * d..(e + 1) * agents * d]
+                            .copy_from_slice(&slot.final_obs);
+                        final_metrics[e * m..e * m + slot.final_metrics.len()]
+                            .copy_from_slice(&slot.final_metrics);
+                    }
+                }
+            }
             Ok((obs, rewards, dones, final_obs, final_metrics, m))
         });
         let (obs, rewards, dones, final_obs, final_metrics, m) = result.py()?;
