@@ -15,6 +15,7 @@ pub mod models;
 pub mod robustness;
 pub mod sim;
 pub mod study;
+pub mod sweep;
 pub mod sysid;
 pub mod train;
 pub mod transfer;
@@ -43,7 +44,7 @@ impl Cli {
     /// thread unless `RAYON_NUM_THREADS` says otherwise; the results are the same bit for bit.
     pub fn trains(&self) -> bool {
         match &self.command {
-            Command::Train(_) => true,
+            Command::Train(_) | Command::Sweep(_) => true,
             Command::Bench(a) => a.what == bench::What::Train,
             _ => false,
         }
@@ -76,6 +77,10 @@ pub enum Command {
     /// The explanation figures, one subcommand each: ARM, SGM, Voronoi boundary distances, critic statistics,
     /// the confined arena, Fig. 5f, SHAP, the causal ablations.
     Explain(Box<explain::ExplainArgs>),
+    /// Train and evaluate a grid of training seeds x settings x worlds, one job each, on a local pool (or
+    /// job by job for another scheduler: --list, --job, --gather); one table of every metric over the
+    /// seeds with 95% intervals.
+    Sweep(sweep::SweepArgs),
     /// Studies: ablations, snapshot selection, the baselines' and the mean-shift rule's tuning.
     Study(study::StudyArgs),
     /// The same as `study tune-baselines`: tune the baselines' predator avoidance against a model's
@@ -209,6 +214,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Study(a) => study::run(&a),
         Command::TuneBaselines(a) => study::tune_baselines(&a),
         Command::Train(a) => train::run(&a),
+        Command::Sweep(a) => sweep::run(&a),
         Command::Transfer(a) => transfer::run(&a),
         Command::Robustness(a) => robustness::run(&a),
     };

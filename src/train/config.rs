@@ -153,6 +153,11 @@ impl DeployConfig {
 pub struct TrainConfig {
     /// World file, relative to the config.
     pub world: PathBuf,
+    /// Overrides of the world file, `KEY=VALUE` as `--set` writes them (`task.episode_steps=200`;
+    /// [`crate::world::World::load_with`]); none: the file as it is. `swarmlens sweep` writes its world
+    /// settings here.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub world_set: Vec<String>,
     /// Master seed.
     pub seed: u64,
     /// Episodes.
@@ -220,7 +225,7 @@ impl TrainConfig {
 
     /// Refuse values no run can use (NaN, negative rates, a discount above 1, an empty layer, an
     /// inconsistent extension); an error names `path`, the table or entry and the key.
-    fn check(&self, path: &Path) -> Result<()> {
+    pub(crate) fn check(&self, path: &Path) -> Result<()> {
         let bad = |table: &str, field: &str, msg: String| Error::input(path, table, field, msg);
         if self.episodes == 0 {
             return Err(bad("train", "episodes", "must be > 0".into()));

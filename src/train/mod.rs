@@ -29,8 +29,8 @@ pub use config::{ExploreConfig, LearnConfig, NetConfig, TrainConfig};
 pub use extension::{Extension, ImitateActor};
 pub use migrate::migrate_train_config;
 pub use run::{
-    config_changes, export, pairs, plot_log, run, run_files, RunOutcome, RunReport, CONFIG_FILE,
-    RUN_FILES,
+    config_changes, export, pairs, plot_log, run, run_files, run_quiet, RunOutcome, RunReport,
+    CONFIG_FILE, RUN_FILES,
 };
 pub use trainer::card::code_commit;
 pub use trainer::{Counters, EpisodeLog, Trainer};

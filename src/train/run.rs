@@ -123,6 +123,17 @@ pub fn config_changes(stored: &serde_json::Value, now: &serde_json::Value) -> Ve
 /// run has already done all its episodes. Whether `out` may be written over is the caller's to decide
 /// ([`run_files`]).
 pub fn run(config: &Path, out: &Path, resume: bool) -> Result<RunOutcome> {
+    run_with(config, out, resume, true)
+}
+
+/// [`run`] without its progress bar: for runs made side by side in one process (`swarmlens sweep`),
+/// whose bars would draw over each other.
+pub fn run_quiet(config: &Path, out: &Path, resume: bool) -> Result<RunOutcome> {
+    run_with(config, out, resume, false)
+}
+
+/// [`run`], with the progress bar where `progress`.
+fn run_with(config: &Path, out: &Path, resume: bool, progress: bool) -> Result<RunOutcome> {
     let started = std::time::Instant::now();
     let mut tr = Trainer::new(config)?;
     let ck = out.join("checkpoint");
@@ -189,7 +200,11 @@ pub fn run(config: &Path, out: &Path, resume: bool) -> Result<RunOutcome> {
     }
     let total = tr.cfg.episodes;
     let first = tr.counters.episode;
-    let bar = crate::io::progress(total, "episodes");
+    let bar = if progress {
+        crate::io::progress(total, "episodes")
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     bar.set_position(first);
     bar.reset_eta();
     let mut last = Vec::new();

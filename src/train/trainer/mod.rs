@@ -110,7 +110,7 @@ impl Trainer {
     pub fn new(config_path: &Path) -> Result<Self> {
         let cfg = TrainConfig::load(config_path)?;
         let base = config_path.parent().unwrap_or(Path::new("."));
-        let mut world = World::load(resolve(base, &cfg.world))?;
+        let mut world = World::load_with(resolve(base, &cfg.world), &cfg.world_set)?;
         if let Some(steps) = cfg.episode_steps {
             if let Some(t) = world.spec.task.as_mut() {
                 t.insert("episode_steps".into(), toml::Value::Integer(steps as i64));
