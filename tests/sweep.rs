@@ -341,3 +341,18 @@ fn bad_sweep_files_are_refused_naming_the_file_and_the_key() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--job"));
 }
+
+#[test]
+fn the_shipped_sweeps_load() {
+    let dir = common::root().join("sweeps");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        let sweep = Sweep::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(!sweep.jobs().is_empty());
+        n += 1;
+    }
+    assert!(n >= 1);
+    let seeds = Sweep::load(&dir.join("pursuit_seeds.toml")).unwrap();
+    assert_eq!(seeds.jobs().len(), 10);
+}
