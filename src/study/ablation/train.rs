@@ -1,5 +1,5 @@
 //! The study's training runs: one config per variant and training seed, trained (or resumed) as child
-//! processes of the swarmlens binary, a few at a time.
+//! processes of the swarmlens binary, a few at a time on the sweeps' pool ([`crate::study::sweep`]).
 
 use super::Study;
 use crate::error::{Error, Result};
@@ -70,53 +70,20 @@ pub fn train_all(study: &Study, out: &Path, exe: &Path) -> Result<Vec<Run>> {
             runs.push(run);
         }
     }
-    // `parallel` workers take the next run as soon as theirs ends
-    let parallel = study.parallel().min(todo.len()).max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
+    // `parallel` workers take the next run as soon as theirs ends: the sweeps' pool
     let bar = crate::io::progress(todo.len() as u64, "training runs");
-    let results: Vec<Vec<(usize, Trained)>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..parallel)
-            .map(|_| {
-                s.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                        let Some(&i) = todo.get(k) else { break };
-                        let r = train_one(exe, &runs[i].dir);
-                        bar.inc(1);
-                        let failed = r.is_err();
-                        done.push((i, r));
-                        if failed {
-                            break;
-                        }
-                    }
-                    done
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    vec![(
-                        usize::MAX,
-                        Err(Error::Invalid("training thread panicked".into())),
-                    )]
-                })
-            })
-            .collect()
+    let trained = crate::study::sweep::run::pool(todo.len(), study.parallel(), |k| {
+        let r = train_one(exe, &runs[todo[k]].dir);
+        bar.inc(1);
+        r
     });
     bar.finish_and_clear();
-    for (i, r) in results.into_iter().flatten() {
-        let (status, seconds) = r?;
+    for (&i, (status, seconds)) in todo.iter().zip(trained?) {
         runs[i].status = status;
         runs[i].seconds = seconds;
     }
     Ok(runs)
 }
-
-/// A training run's outcome: its status (`trained` or `resumed`) and wall-clock seconds.
-type Trained = Result<(String, f64)>;
 
 /// A config's text without its comment lines.
 fn body(text: &str) -> String {

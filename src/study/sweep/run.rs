@@ -125,30 +125,49 @@ pub fn run_local(
 ) -> Result<PathBuf> {
     let jobs = sweep.jobs();
     let todo: Vec<&Job> = jobs.iter().filter(|j| !job_done(out, j)).collect();
-    let workers = workers.clamp(1, todo.len().max(1));
+    let bar = crate::io::progress(todo.len() as u64, "jobs");
+    let done = pool(todo.len(), workers, |k| {
+        let job = todo[k];
+        bar.set_message(job.id.clone());
+        run_job(sweep, job, out, threads_per_job)
+            .map_err(|e| Error::Invalid(format!("job {}: {}", job.id, e.one_line())))?;
+        bar.inc(1);
+        Ok(())
+    });
+    bar.finish_and_clear();
+    done?;
+    super::gather(sweep, out)
+}
+
+/// Run `run(k)` for every `k` in `0..n` on `workers` threads (at most `n`), each thread taking the next
+/// `k` as soon as its last one ends; after a failure no thread takes another. Returns every result in
+/// the order of `k`, or the failure of the smallest `k` that failed. The pool of [`run_local`] and of
+/// the ablations' training runs ([`crate::study::ablation::train_all`]).
+pub(crate) fn pool<R: Send>(
+    n: usize,
+    workers: usize,
+    run: impl Fn(usize) -> Result<R> + Sync,
+) -> Result<Vec<R>> {
+    let workers = workers.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
-    let bar = crate::io::progress(todo.len() as u64, "jobs");
-    let mut errors: Vec<(usize, Error)> = std::thread::scope(|s| {
+    let mut results: Vec<(usize, Result<R>)> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..workers)
             .map(|_| {
                 s.spawn(|| {
-                    let mut errors = Vec::new();
+                    let mut done = Vec::new();
                     while !failed.load(Ordering::SeqCst) {
                         let k = next.fetch_add(1, Ordering::SeqCst);
-                        let Some(job) = todo.get(k) else { break };
-                        bar.set_message(job.id.clone());
-                        if let Err(e) = run_job(sweep, job, out, threads_per_job) {
-                            failed.store(true, Ordering::SeqCst);
-                            errors.push((
-                                k,
-                                Error::Invalid(format!("job {}: {}", job.id, e.one_line())),
-                            ));
+                        if k >= n {
                             break;
                         }
-                        bar.inc(1);
+                        let r = run(k);
+                        if r.is_err() {
+                            failed.store(true, Ordering::SeqCst);
+                        }
+                        done.push((k, r));
                     }
-                    errors
+                    done
                 })
             })
             .collect();
@@ -156,15 +175,14 @@ pub fn run_local(
             .into_iter()
             .flat_map(|h| {
                 h.join().unwrap_or_else(|_| {
-                    vec![(usize::MAX, Error::Invalid("a sweep worker panicked".into()))]
+                    vec![(
+                        usize::MAX,
+                        Err(Error::Invalid("a worker thread panicked".into())),
+                    )]
                 })
             })
             .collect()
     });
-    bar.finish_and_clear();
-    errors.sort_by_key(|e| e.0);
-    if let Some((_, e)) = errors.into_iter().next() {
-        return Err(e);
-    }
-    super::gather(sweep, out)
+    results.sort_by_key(|r| r.0);
+    results.into_iter().map(|r| r.1).collect()
 }
