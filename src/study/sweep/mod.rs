@@ -7,7 +7,7 @@
 //! training-config keys of [`TRAIN_KEYS`]. [`Sweep::load`] checks it; [`Sweep::jobs`] lists its jobs in
 //! one order, each with an id that names its directory `DIR/jobs/ID/`. [`run_job`] runs one job (nothing
 //! when it is finished: [`job_done`]), [`run_local`] runs them all on a pool of worker threads, and
-//! [`gather`] writes the table from the finished jobs. The table holds nothing of how or where the jobs
+//! [`gather()`] writes the table from the finished jobs. The table holds nothing of how or where the jobs
 //! ran, so the same sweep run by any pool, or job by job by another scheduler (`--list`, `--job ID`,
 //! `--gather`), gives the same bytes.
 //!
@@ -273,7 +273,7 @@ impl Sweep {
                 for v in values {
                     if is_train_key(key) {
                         set_train_key(&base, key, v)
-                            .and_then(|c| c.check(&base_path).map_err(|e| e.one_line()))
+                            .and_then(|c| check_train(&c, &base_path))
                             .map_err(|m| here(format!("{v}: {m}")))?;
                     } else {
                         for (name, w) in &worlds {
@@ -378,6 +378,15 @@ impl Sweep {
 fn load_world(path: &Path, sets: &[String]) -> Result<()> {
     let w = crate::world::World::load_with(path, sets)?;
     crate::task::Env::new(&w, w.spec.seed).map(|_| ())
+}
+
+/// The checks of a training config that `TrainConfig::load` and the trainer make before a run starts.
+fn check_train(cfg: &TrainConfig, path: &Path) -> std::result::Result<(), String> {
+    cfg.check(path).map_err(|e| e.one_line())?;
+    if cfg.n_envs == 0 || cfg.batch_size == 0 {
+        return Err("n_envs and batch_size must be > 0".into());
+    }
+    Ok(())
 }
 
 /// `cfg` with the training key `key` (dotted, [`TRAIN_KEYS`]) set to `value`.

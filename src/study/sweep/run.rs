@@ -114,7 +114,7 @@ fn train(config: &Path, run: &Path) -> Result<&'static str> {
 }
 
 /// Run every unfinished job of `sweep` into `out` on `workers` worker threads, each job with
-/// `threads_per_job` threads ([`run_job`]), then write the table ([`super::gather`]); returns the CSV's
+/// `threads_per_job` threads ([`run_job`]), then write the table ([`super::gather()`]); returns the CSV's
 /// path. A failed job stops the workers from taking new ones, and the first failure (in job order) is
 /// returned, naming its job; the jobs finished meanwhile stay finished.
 pub fn run_local(
