@@ -356,3 +356,40 @@ fn the_shipped_sweeps_load() {
     let seeds = Sweep::load(&dir.join("pursuit_seeds.toml")).unwrap();
     assert_eq!(seeds.jobs().len(), 10);
 }
+
+#[test]
+fn the_library_pool_in_one_process_gives_the_command_lines_table() {
+    // jobs side by side in this process, each on its own thread pool, with the tensor kernels' threads
+    // left to their default (the command line runs them on one)
+    let dir = common::tempdir();
+    let (lib, cli) = (dir.path().join("lib"), dir.path().join("cli"));
+    let csv = sweep::run_local(&tiny(), &lib, 2, 2).unwrap();
+    assert_eq!(csv, lib.join("results.csv"));
+    let o = cli.to_str().unwrap();
+    ok(&swarmlens(&[
+        "sweep",
+        "--config",
+        TINY,
+        "--out",
+        o,
+        "--workers",
+        "1",
+        "--threads-per-job",
+        "2",
+    ]));
+    assert_eq!(tables(&lib), tables(&cli));
+    // and a job run alone gives its files again
+    let job = &tiny().jobs()[1];
+    let alone = dir.path().join("alone");
+    sweep::run_job(&tiny(), job, &alone, 2).unwrap();
+    assert!(sweep::job_done(&alone, job));
+    let read = |d: &Path| {
+        std::fs::read(
+            d.join("jobs")
+                .join(&job.id)
+                .join("run/model/actor_prey.safetensors"),
+        )
+        .unwrap()
+    };
+    assert!(read(&alone) == read(&lib));
+}
