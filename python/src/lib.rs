@@ -27,6 +27,7 @@ use swarmlens::world::World;
 mod env;
 mod explain;
 mod policy;
+mod sweep;
 mod vector;
 
 pub use env::NativeEnv;
@@ -222,6 +223,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(explain::arm_probes, m)?)?;
     m.add_function(wrap_pyfunction!(explain::shap, m)?)?;
     m.add_function(wrap_pyfunction!(controller_help, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_jobs, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_gather, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_run_local, m)?)?;
     m.add("SwarmlensError", m.py().get_type::<SwarmlensError>())?;
     Ok(())
 }

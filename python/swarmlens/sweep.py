@@ -40,12 +40,15 @@ def jobs(config: os.PathLike | str, out: os.PathLike | str) -> list[dict]:
 
 
 def _run_job(config: str, out: str, job_id: str, threads: int) -> str:
+    """One job on a Ray worker; returns the id of the node that ran it."""
     # the tensor kernels of this worker use the job's threads (what `swarmlens` sets for training)
     os.environ.setdefault("RAYON_NUM_THREADS", str(threads))
+    import ray
+
     from swarmlens import _native as native
 
     native.sweep_run_job(config, out, job_id, threads)
-    return job_id
+    return ray.get_runtime_context().get_node_id()
 
 
 def run(
@@ -84,10 +87,10 @@ def run(
             for ref in ready:
                 job_id = pending.pop(ref)
                 try:
-                    ray.get(ref)
+                    node = ray.get(ref)
                     done += 1
                     if progress:
-                        progress(f"[{done}/{len(todo)}] {job_id} ({time.perf_counter() - t0:.0f} s)")
+                        progress(f"[{done}/{len(todo)}] {job_id} on node {node} ({time.perf_counter() - t0:.0f} s)")
                 except Exception as e:  # a job's failure after its retries: reported, the others go on
                     cause = getattr(e, "cause", None) or e
                     failures[job_id] = str(cause).strip().splitlines()[-1] if str(cause).strip() else repr(cause)
