@@ -274,4 +274,3 @@ impl NativeEnv {
         array3(py, rgb.py()?, (height as usize, width as usize, 3))
     }
 }
-

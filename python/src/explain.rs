@@ -259,4 +259,3 @@ pub(crate) fn shap<'py>(
     let std_err = a.std_err.map(|s| array3(py, s, shape)).transpose()?;
     Ok((values, expected, a.names, std_err))
 }
-

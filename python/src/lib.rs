@@ -230,4 +230,3 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SwarmlensError", m.py().get_type::<SwarmlensError>())?;
     Ok(())
 }
-

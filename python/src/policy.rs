@@ -127,4 +127,3 @@ impl NativePolicy {
         Ok(Array1::from_vec(q).into_pyarray(py))
     }
 }
-

@@ -18,7 +18,8 @@ pub(crate) fn sweep_jobs(config: &str, out: PathBuf) -> PyResult<Vec<String>> {
     s.jobs()
         .iter()
         .map(|j| {
-            let mut v = serde_json::to_value(j).map_err(|e| invalid(format!("job {}: {e}", j.id)))?;
+            let mut v =
+                serde_json::to_value(j).map_err(|e| invalid(format!("job {}: {e}", j.id)))?;
             v["done"] = sw::job_done(&out, j).into();
             Ok(v.to_string())
         })
@@ -67,6 +68,8 @@ pub(crate) fn sweep_run_local(
     threads: usize,
 ) -> PyResult<String> {
     let s = load(config)?;
-    let p = py.detach(|| sw::run_local(&s, &out, workers, threads)).py()?;
+    let p = py
+        .detach(|| sw::run_local(&s, &out, workers, threads))
+        .py()?;
     Ok(p.display().to_string())
 }

@@ -368,4 +368,3 @@ fn step_slot(
     }
     Ok(())
 }
-
