@@ -96,8 +96,13 @@ def main() -> None:
     torch.set_num_threads(a.threads)
     t0 = time.perf_counter()
     venv = make_env(a.backend, a.envs, a.threads, a.episode_steps)
+    from stable_baselines3.common.utils import set_random_seed
+
+    # SuperSuit's vector environment has no `seed` for SB3 to call: the networks are seeded here, the
+    # environments by their own seed
+    set_random_seed(a.seed)
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=3200, n_epochs=4, learning_rate=3e-4, gamma=0.95,
-                ent_coef=0.0, seed=a.seed, verbose=0, device="cpu")
+                ent_coef=0.0, seed=a.seed if a.backend == "swarmlens" else None, verbose=0, device="cpu")
     before = evaluate(model, a.episode_steps)
     print(f"before: {before}", flush=True)
     curve = Curve()

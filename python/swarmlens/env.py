@@ -73,6 +73,11 @@ class ParallelEnv(_ParallelEnv):
         teams: Optional[Sequence[str]] = None,
         controllers: str = "random",
     ):
+        self._init_args = dict(
+            world=_path(world), seed=seed, overrides=dict(overrides) if isinstance(overrides, Mapping) else overrides,
+            render_mode=render_mode, model=_path(model), no_deploy=no_deploy, render_size=tuple(render_size),
+            teams=teams, controllers=controllers,
+        )
         if render_mode not in (None, "rgb_array"):
             raise _native.SwarmlensError(
                 f"render_mode: {render_mode!r} (swarmlens renders 'rgb_array' or None)"
@@ -115,6 +120,10 @@ class ParallelEnv(_ParallelEnv):
         self._seed = self._env.world_seed() if seed is None else int(seed)
         self._episode = 0
         self.agents: list[str] = []
+
+    def __reduce__(self):
+        # pickled (SuperSuit's vector environments, Ray) as its arguments: a copy is a fresh environment
+        return (_rebuild, (self._init_args,))
 
     # --- PettingZoo API -------------------------------------------------------------------------------
 
@@ -228,6 +237,10 @@ class ParallelEnv(_ParallelEnv):
     def _infos(self) -> dict[str, dict]:
         metrics = self.metrics()
         return {a: {"metrics": metrics} for a in self.agents}
+
+
+def _rebuild(args: dict) -> ParallelEnv:
+    return ParallelEnv(**args)
 
 
 def parallel_env(

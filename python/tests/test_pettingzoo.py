@@ -87,3 +87,16 @@ def test_prey_as_agents_against_the_shipped_predators():
     before = env.native.positions()[:3].copy()
     env.step({a: np.zeros(2, np.float32) for a in env.agents})
     assert not np.array_equal(before, env.native.positions()[:3])
+
+
+def test_a_pickled_environment_is_a_fresh_copy_of_the_same_world():
+    import pickle
+
+    env = swarmlens.parallel_env("worlds/pursuit_open.toml", seed=4, overrides={"population.1.count": 10})
+    first, _ = env.reset()
+    env.step({a: np.ones(2, np.float32) for a in env.agents})
+    copy = pickle.loads(pickle.dumps(env))
+    again, _ = copy.reset()
+    assert copy.possible_agents == env.possible_agents and len(copy.possible_agents) == 13
+    for a in first:
+        np.testing.assert_array_equal(first[a], again[a])
