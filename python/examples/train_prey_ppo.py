@@ -1,8 +1,8 @@
 """Train the pursuit prey with parameter-shared PPO from Stable-Baselines3 against the shipped predators.
 
     pip install ./python stable-baselines3 supersuit      # once (SB3 pulls in PyTorch)
-    python python/examples/train_prey_ppo.py --timesteps 400000
-    python python/examples/train_prey_ppo.py --backend supersuit --timesteps 400000
+    python python/examples/train_prey_ppo.py --timesteps 2000000
+    python python/examples/train_prey_ppo.py --backend supersuit --timesteps 2000000
 
 One PPO policy acts for every prey robot (each robot is one of SB3's sub-environments); the three
 predators act by the shipped policy of models/pursuit_open inside the step. `--backend swarmlens` feeds
@@ -27,6 +27,7 @@ ROOT = HERE.parents[1]
 sys.path = [p for p in sys.path if pathlib.Path(p or ".").resolve() not in (HERE, HERE.parent)]
 
 import swarmlens  # noqa: E402
+import torch  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
@@ -55,17 +56,25 @@ class Curve(BaseCallback):
 
 
 def evaluate(model: PPO, episode_steps: int, seeds: int = 4) -> dict[str, float]:
-    """The deterministic policy on fixed seeds: a prey robot's mean return and the catches per episode."""
-    vec = swarmlens.VecEnv(num_envs=seeds, threads=2, seed=10_000, overrides={"task.episode_steps": episode_steps},
-                           **SETTINGS)
-    obs, _ = vec.reset()
-    ret = np.zeros((seeds, vec.num_agents))
-    for _ in range(episode_steps):
-        a, _ = model.predict(obs.reshape(-1, vec.obs_len), deterministic=True)
-        obs, r, _, done, infos = vec.step(a.reshape(seeds, vec.num_agents, -1))
-        ret += r
-    catches = infos["final_metrics"][:, vec.metric_names.index("catches")]
-    return {"return": float(ret.mean()), "catches": float(catches.mean())}
+    """The policy on fixed seeds (not the training ones): a prey robot's mean return and the catches
+    per episode, for the stochastic policy PPO optimises and for its mean action."""
+    out = {}
+    for deterministic in (False, True):
+        vec = swarmlens.VecEnv(num_envs=seeds, threads=2, seed=10_000,
+                               overrides={"task.episode_steps": episode_steps}, **SETTINGS)
+        obs, _ = vec.reset()
+        ret = np.zeros((seeds, vec.num_agents))
+        model.policy.action_space.seed(0)
+        torch.manual_seed(0)
+        for _ in range(episode_steps):
+            a, _ = model.predict(obs.reshape(-1, vec.obs_len), deterministic=deterministic)
+            obs, r, _, done, infos = vec.step(np.clip(a, -1, 1).reshape(seeds, vec.num_agents, -1))
+            ret += r
+        catches = infos["final_metrics"][:, vec.metric_names.index("catches")]
+        kind = "mean_action" if deterministic else "stochastic"
+        out[f"{kind}_return"] = float(ret.mean())
+        out[f"{kind}_catches"] = float(catches.mean())
+    return out
 
 
 def make_env(backend: str, envs: int, threads: int, episode_steps: int):
@@ -77,22 +86,23 @@ def make_env(backend: str, envs: int, threads: int, episode_steps: int):
     import supersuit as ss
 
     par = swarmlens.parallel_env(seed=1, overrides=overrides, **SETTINGS)
+    from stable_baselines3.common.vec_env import VecMonitor
+
     venv = ss.pettingzoo_env_to_vec_env_v1(par)
-    return ss.concat_vec_envs_v1(venv, envs, num_cpus=0, base_class="stable_baselines3")
+    # SuperSuit's vector environment reports no episodes: SB3's monitor counts them, as SB3VecEnv does
+    return VecMonitor(ss.concat_vec_envs_v1(venv, envs, num_cpus=0, base_class="stable_baselines3"))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--backend", choices=["swarmlens", "supersuit"], default="swarmlens")
-    ap.add_argument("--timesteps", type=int, default=400_000, help="agent-steps of training")
+    ap.add_argument("--timesteps", type=int, default=2_000_000, help="agent-steps of training")
     ap.add_argument("--envs", type=int, default=4)
     ap.add_argument("--threads", type=int, default=2, help="Rust threads (swarmlens backend)")
     ap.add_argument("--episode-steps", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=pathlib.Path, help="write the curve and the figures as JSON here")
     a = ap.parse_args()
-    import torch
-
     torch.set_num_threads(a.threads)
     t0 = time.perf_counter()
     venv = make_env(a.backend, a.envs, a.threads, a.episode_steps)
@@ -101,8 +111,9 @@ def main() -> None:
     # SuperSuit's vector environment has no `seed` for SB3 to call: the networks are seeded here, the
     # environments by their own seed
     set_random_seed(a.seed)
-    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=3200, n_epochs=4, learning_rate=3e-4, gamma=0.95,
-                ent_coef=0.0, seed=a.seed if a.backend == "swarmlens" else None, verbose=0, device="cpu")
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=3200, n_epochs=10, learning_rate=1e-3, gamma=0.95,
+                ent_coef=0.0, seed=a.seed if a.backend == "swarmlens" else None, verbose=0, device="cpu",
+                policy_kwargs=dict(log_std_init=-0.5))
     before = evaluate(model, a.episode_steps)
     print(f"before: {before}", flush=True)
     curve = Curve()

@@ -30,6 +30,8 @@ class VecEnv:
     ``infos["final_metrics"]``. Results do not depend on ``threads``.
     """
 
+    render_mode = None
+
     def __init__(
         self,
         world: Optional[os.PathLike | str] = None,
