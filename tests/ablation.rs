@@ -8,16 +8,7 @@ use swarmlens::control::{Controller, Zero};
 use swarmlens::policy::model::Model;
 use swarmlens::study::ablation::FixedChannels;
 
-use common::swarmlens;
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+use common::{ok, swarmlens};
 
 /// The base training config: only the prey learn, the predator acts with `predator_model`; `extra` is
 /// added to its top-level settings.

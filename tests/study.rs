@@ -5,18 +5,8 @@
 
 mod common;
 
-use common::swarmlens;
+use common::{ok, swarmlens};
 use std::path::Path;
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
 
 fn data(name: &str) -> Vec<u8> {
     std::fs::read(common::root().join("tests/data/study").join(name)).unwrap()

@@ -3,22 +3,12 @@
 //! same table from the local pool and from jobs run one by one, and the refusal of bad sweep files.
 mod common;
 
-use common::swarmlens;
+use common::{ok, swarmlens};
 use std::path::{Path, PathBuf};
 use swarmlens::study::sweep::{self, Sweep};
 
 const TINY: &str = "tests/data/sweep/tiny.toml";
 const TABLES: [&str; 3] = ["results.csv", "results.json", "results.md"];
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
 
 fn tiny() -> Sweep {
     Sweep::load(&common::root().join(TINY)).unwrap()

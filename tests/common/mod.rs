@@ -98,6 +98,17 @@ pub fn swarmlens(args: &[&str]) -> std::process::Output {
         .expect("run swarmlens")
 }
 
+/// The standard output of a run of the binary that must succeed (else its output, in the failure).
+pub fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
 /// Coverage and close pairs (the reward's collisions) at the end of `steps` steps of the one-team assembly
 /// `world` with seed `seed`, its robots driven by `ctl`; and every step's actions.
 pub fn run_assembly(
