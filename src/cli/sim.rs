@@ -166,6 +166,7 @@ pub fn run(a: &SimArgs) -> Result<()> {
         "wall_contact_steps": wall_steps,
         "seam_crossings": env.sim().seam_crossings(),
         "worst_overlap": worst,
+        "nonfinite_actions": env.nonfinite_actions(),
         "wall_seconds": secs,
     });
     create_dir(&a.out)?;

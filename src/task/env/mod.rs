@@ -57,6 +57,8 @@ pub struct Env {
     /// The `[[task.reward]]` list, folded in order after the paper's reward.
     terms: Vec<Box<dyn RewardTerm>>,
     scratch: Scratch,
+    /// Robot-steps since the reset whose action (or command) was not finite and was replaced by rest.
+    nonfinite: u64,
 }
 
 /// Whether `world`'s actions go to the simulation as they are given (see [`Env`]'s `direct`).
@@ -224,6 +226,7 @@ impl Env {
             traces: Vec::new(),
             terms,
             scratch: Scratch::default(),
+            nonfinite: 0,
         };
         env.reset(seed)?;
         Ok(env)
@@ -250,8 +253,16 @@ impl Env {
         }
         self.noise_rng = ChaCha8Rng::seed_from_u64(seed);
         self.noise_rng.set_stream(2);
+        self.nonfinite = 0;
         self.refresh();
         Ok(())
+    }
+
+    /// Robot-steps since the reset whose action from a controller (or whose command after the filters,
+    /// action maps and actuators) was NaN or infinite: each such robot rested for that step (no force,
+    /// no turn, zero velocity command) instead, so the simulation never holds a non-finite value.
+    pub fn nonfinite_actions(&self) -> u64 {
+        self.nonfinite
     }
 
     /// Run the next episodes in `world`, a variant of this environment's world with the same teams and

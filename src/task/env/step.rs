@@ -9,7 +9,9 @@ use crate::task::{StepInfo, Task};
 
 impl Env {
     /// Advance one step. `actions[t]` holds team `t`'s actions, one row of its layout's channels per
-    /// member in member order (see [`Self::action_layout`]).
+    /// member in member order (see [`Self::action_layout`]). A row with a NaN or infinite value (a
+    /// policy's or a controller's fault inside a run) makes its robot rest for the step, counted in
+    /// [`Self::nonfinite_actions`]; the run goes on. A caller's own input is checked before it comes here.
     pub fn step(&mut self, actions: &[&[f32]]) -> Result<StepInfo> {
         if actions.len() != self.members.len() {
             return Err(Error::Invalid(format!(
@@ -28,10 +30,17 @@ impl Env {
                     self.members[t].len()
                 )));
             }
-            for (k, &i) in self.members[t].iter().enumerate() {
-                self.actions[i] = [a[w * k] as f64, a[w * k + 1] as f64];
+            for k in 0..self.members[t].len() {
+                let i = self.members[t][k];
+                let row = &a[w * k..w * (k + 1)];
+                if !row.iter().all(|x| x.is_finite()) {
+                    // a controller's non-finite action: the robot rests this step, counted
+                    self.rest(i);
+                    continue;
+                }
+                self.actions[i] = [row[0] as f64, row[1] as f64];
                 if w == 3 {
-                    self.spin[i] = a[w * k + 2] as f64;
+                    self.spin[i] = row[2] as f64;
                 }
             }
         }
@@ -57,6 +66,12 @@ impl Env {
                 });
             }
         }
+        // a filter's non-finite output (none known): the same rest, so the world never holds one
+        for i in 0..self.actions.len() {
+            if !self.actions[i].iter().all(|x| x.is_finite()) {
+                self.rest(i);
+            }
+        }
         let contacts = if self.direct {
             self.sim.step(&self.actions)?.clone()
         } else {
@@ -77,6 +92,12 @@ impl Env {
             let ctx = ActuatorContext { dt, agents };
             for act in &mut self.actuators {
                 act.apply(&ctx, &mut self.commands);
+            }
+            for c in &mut self.commands {
+                if !c.iter().all(|x| x.is_finite()) {
+                    *c = [0.0; 3];
+                    self.nonfinite += 1;
+                }
             }
             self.sim.step(&self.commands)?.clone()
         };
@@ -112,6 +133,19 @@ impl Env {
             contacts,
             done: self.done(),
         })
+    }
+
+    /// Agent `i` at rest for this step, its action not finite: no force and no turn (a force
+    /// unicycle's thrust channel at -1), no third channel; the event counted in
+    /// [`Self::nonfinite_actions`].
+    fn rest(&mut self, i: usize) {
+        let drive = self.sim.agents()[i].robot.policy_drive();
+        self.actions[i] = match drive {
+            crate::robot::Drive::Unicycle => [0.0, -1.0],
+            _ => [0.0, 0.0],
+        };
+        self.spin[i] = 0.0;
+        self.nonfinite += 1;
     }
 
     /// The task's metrics for the current state, in [`Task::metric_names`] order.
