@@ -62,3 +62,19 @@ def test_a_failing_job_is_retried_and_reported(cluster, tmp_path):
     assert broken in str(e.value)
     done = {j["id"]: j["done"] for j in sweep.jobs(CONFIG, out)}
     assert done == {j["id"]: j["id"] != broken for j in jobs}, "the other jobs finished"
+
+
+def test_the_module_command_lists_the_jobs_and_refuses_a_missing_file(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    run = lambda *a: subprocess.run([sys.executable, "-m", "swarmlens.sweep", *map(str, a)],  # noqa: E731
+                                    capture_output=True, text=True, cwd=ROOT)
+    listed = run(CONFIG, "--out", tmp_path / "s", "--list")
+    assert listed.returncode == 0, listed.stderr
+    ids = [json.loads(line)["id"] for line in listed.stdout.splitlines()]
+    assert ids == [j["id"] for j in sweep.jobs(CONFIG, tmp_path / "s")]
+    bad = run(tmp_path / "nosuch.toml", "--out", tmp_path / "s")
+    assert bad.returncode == 2
+    assert bad.stderr.startswith("error: ") and "nosuch.toml" in bad.stderr
