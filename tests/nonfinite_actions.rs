@@ -53,6 +53,7 @@ fn nonfinite_actions_rest_their_robot_and_are_counted() {
         let mut acts = vec![Vec::new(); teams];
         let first = env.members(0)[0];
         let heading = env.sim().headings()[first];
+        let start = env.sim().positions().to_vec();
         let steps = 20;
         for _ in 0..steps {
             swarmlens::control::act_all(&mut ctls, &mut env, &mut acts).unwrap();
@@ -69,10 +70,10 @@ fn nonfinite_actions_rest_their_robot_and_are_counted() {
         if name.starts_with("pursuit") {
             assert_eq!(env.sim().headings()[first], heading, "{name}");
         }
-        assert!(
-            env.sim().positions().iter().any(|p| p[0] != 0.0),
-            "{name}: the others move"
-        );
+        // the robots with finite actions move as usual
+        let n = env.sim().len();
+        let moved = (2..n).filter(|&i| env.sim().positions()[i] != start[i]);
+        assert!(moved.count() > n / 2, "{name}: the others move");
         env.reset(4).unwrap();
         assert_eq!(
             env.nonfinite_actions(),

@@ -180,7 +180,7 @@ impl NativeEnv {
                     )));
                 }
                 let v = a.as_array().iter().copied().collect::<Vec<f32>>();
-                check_finite(&v, &format!("team {name}"), w)?;
+                check_finite(&v, &format!("team {name}"), w, "action")?;
                 flat.push(v);
             }
         }

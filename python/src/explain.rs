@@ -170,16 +170,8 @@ pub(crate) fn shap<'py>(
     }
     let mut x: Vec<f32> = rows.as_array().iter().copied().collect();
     let mut b: Vec<f32> = background.as_array().iter().copied().collect();
-    for (name, v) in [("rows", &x), ("background", &b)] {
-        if let Some(k) = v.iter().position(|v| !v.is_finite()) {
-            return Err(invalid(format!(
-                "{name}: value {} of row {} is {} (values must be finite)",
-                k % d,
-                k / d,
-                v[k]
-            )));
-        }
-    }
+    check_finite(&x, "rows", d, "value")?;
+    check_finite(&b, "background", d, "value")?;
     let mut method: Method = method.parse().py()?;
     method = method.with_seed(seed);
     match &mut method {

@@ -104,11 +104,12 @@ fn team_index(env: &Env, name: &str) -> PyResult<usize> {
         })
 }
 
-/// Refuse non-finite actions from the caller (a NaN from Python is an input error).
-fn check_finite(values: &[f32], what: &str, width: usize) -> PyResult<()> {
+/// Refuse non-finite values from the caller, `width` to a row (a NaN from Python is an input error):
+/// the error names `what`, the `noun` (action, observation, value), its column and its row.
+fn check_finite(values: &[f32], what: &str, width: usize, noun: &str) -> PyResult<()> {
     if let Some(k) = values.iter().position(|v| !v.is_finite()) {
         return Err(invalid(format!(
-            "{what}: action {} of row {} is {} (actions must be finite)",
+            "{what}: {noun} {} of row {} is {} ({noun}s must be finite)",
             k % width.max(1),
             k / width.max(1),
             values[k]

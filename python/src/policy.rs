@@ -47,15 +47,7 @@ impl NativePolicy {
             )));
         }
         let v: Vec<f32> = obs.as_array().iter().copied().collect();
-        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-            return Err(invalid(format!(
-                "team {}: observation {} of row {} is {} (observations must be finite)",
-                p.team,
-                k % d,
-                k / d,
-                v[k]
-            )));
-        }
+        check_finite(&v, &format!("team {}", p.team), d, "observation")?;
         Ok((v, shape[0]))
     }
 }

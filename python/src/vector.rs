@@ -245,7 +245,7 @@ impl NativeVecEnv {
         let acts = actions.as_slice().map_err(|_| {
             invalid("actions must be a C-contiguous float32 array (numpy.ascontiguousarray)")
         })?;
-        check_finite(acts, "actions", w)?;
+        check_finite(acts, "actions", w, "action")?;
         let result = py.detach(|| -> swarmlens::error::Result<_> {
             use rayon::prelude::*;
             let mut b = lock(&self.inner);

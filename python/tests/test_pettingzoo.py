@@ -29,7 +29,6 @@ def test_episode_truncates_at_the_episode_length_and_infos_carry_the_metrics():
     obs, infos = env.reset()
     assert len(env.agents) == 53 and set(obs) == set(env.agents)
     assert set(infos["prey_0"]["metrics"]) == set(env.metric_names)
-    rng = np.random.default_rng(0)
     for step in range(5):
         actions = {a: env.action_space(a).sample() for a in env.agents}
         obs, rew, term, trunc, infos = env.step(actions)
@@ -39,7 +38,6 @@ def test_episode_truncates_at_the_episode_length_and_infos_carry_the_metrics():
     assert "catches" in infos["predator_0"]["metrics"]
     with pytest.raises(swarmlens.SwarmlensError, match="reset"):
         env.step({})
-    del rng
 
 
 def test_every_team_has_its_layout_names_and_action_bounds():
